@@ -510,84 +510,99 @@ pub mod lanes {
         (simd.select_f64s(mask, k, sp(0.0)), c, n2)
     }
 
-    /// Two consecutive segments `sa`, `sb` against the targets in the lanes of `p`, added to `u`;
-    /// `CA` / `CB`: the segment continues the one before it (its |r1| is the previous |r2|, kept
-    /// in `n_end`).
-    #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
-    fn two<S: Simd, const VATISTAS: bool, const CA: bool, const CB: bool>(
-        simd: S,
-        p: [S::f64s; 3],
-        sa: &[f64; 12],
-        sb: &[f64; 12],
-        n_end: &mut S::f64s,
-        u: &mut [S::f64s; 3],
-    ) {
-        let (ka, ca, na) = pair_chain::<S, VATISTAS, CA>(simd, p, sa, *n_end);
-        let (kb, cb, nb) = pair_chain::<S, VATISTAS, CB>(simd, p, sb, na);
-        *n_end = nb;
-        for d in 0..3 {
-            u[d] = simd.add_f64s(u[d], simd.mul_add_f64s(kb, cb[d], simd.mul_f64s(ka, ca[d])));
-        }
-    }
+    /// Segments per stage of [`staged`]: 32 × 8 registers (8 KiB with AVX2's 4 lanes) stay in L1.
+    const STAGE: usize = 32;
 
-    /// Sum over `tile` for the two registers of targets `p0`, `p1` sharing each segment's
-    /// broadcast constants (tiles of unchained segments: both end distances computed).
+    /// Sum over `tile` for the register of targets `p`, in two passes over each [`STAGE`] of
+    /// segments so that no instruction waits long on a square root or a division:
+    /// - pass 1, per segment: c = r0 × r1, the dot products, the end distances |r1|, |r2| (|r1|
+    ///   taken from the previous segment's |r2| when this one is marked as continuing it) and the
+    ///   core factor D (0 where the pair is masked), stored;
+    /// - pass 2, per segment: `k = Γ/(4π) (r0·r1 |r2| − r0·r2 |r1|) / (|r1| |r2| D)` and `u += k c`.
+    ///
+    /// In one pass the pair's chain (two roots, then the division, then the sum; ≈ 60 cycles on
+    /// Zen 3) filled the out-of-order window with instructions waiting on it, and the kernel ran
+    /// at a third of the divide unit's rate; split, each pass's iterations are independent and
+    /// short (benches/README, "staged kernel").
     #[inline(always)]
-    fn block2<S: Simd, const VATISTAS: bool>(
-        simd: S,
-        p: [[S::f64s; 3]; 2],
-        tile: &[[f64; 12]],
-        acc: &mut [[S::f64s; 3]; 2],
-    ) {
-        let mut u = *acc;
-        for s in tile {
-            for b in 0..2 {
-                let (k, c) = pair::<S, VATISTAS>(simd, p[b], s);
-                for d in 0..3 {
-                    u[b][d] = simd.mul_add_f64s(k, c[d], u[b][d]);
-                }
-            }
-        }
-        *acc = u;
-    }
-
-    /// Sum over `tile` for the register of targets `p`, two segments per iteration (the two
-    /// pairs' sum enters the accumulator once), each segment marked as chained taking its |r1|
-    /// from the previous pair (tiles of mostly chained segments, as a wake's).
-    #[inline(always)]
-    fn block<S: Simd, const VATISTAS: bool>(
+    fn staged<S: Simd, const VATISTAS: bool, const SMOOTHED: bool>(
         simd: S,
         p: [S::f64s; 3],
         tile: &[[f64; 12]],
         acc: &mut [S::f64s; 3],
     ) {
+        let zero = simd.splat_f64s(0.0);
         let mut u = *acc;
-        // |P − B| of the previous segment, for a segment marked as continuing it.
-        let mut n_end = simd.splat_f64s(0.0);
-        let mut twos = tile.chunks_exact(2);
+        // [c_x, c_y, c_z, r0·r1, r0·r2, |r1|, |r2|, D] per segment of the stage.
+        let mut buf = [[zero; 8]; STAGE];
+        // |P − B| of the segment before the stage (for a first segment that continues it).
+        let mut n_end = zero;
         let mut first = true;
-        for sab in twos.by_ref() {
-            let (sa, sb) = (&sab[0], &sab[1]);
-            let ca = !first && sa[11] != 0.0;
-            first = false;
-            match (ca, sb[11] != 0.0) {
-                (true, true) => two::<S, VATISTAS, true, true>(simd, p, sa, sb, &mut n_end, &mut u),
-                (false, true) => {
-                    two::<S, VATISTAS, false, true>(simd, p, sa, sb, &mut n_end, &mut u)
-                }
-                (true, false) => {
-                    two::<S, VATISTAS, true, false>(simd, p, sa, sb, &mut n_end, &mut u)
-                }
-                (false, false) => {
-                    two::<S, VATISTAS, false, false>(simd, p, sa, sb, &mut n_end, &mut u)
-                }
+        for stage in tile.chunks(STAGE) {
+            let sp = |v: f64| simd.splat_f64s(v);
+            for (b, s) in buf.iter_mut().zip(stage) {
+                // A segment continuing the previous one: |r1| is that one's |r2|. (r1 itself is
+                // formed afresh: carried as r1 − r0 along a chain its round-off would grow.)
+                let chained = !first && s[11] != 0.0;
+                first = false;
+                let r1 = [
+                    simd.sub_f64s(p[0], sp(s[0])),
+                    simd.sub_f64s(p[1], sp(s[1])),
+                    simd.sub_f64s(p[2], sp(s[2])),
+                ];
+                let r0 = [sp(s[3]), sp(s[4]), sp(s[5])];
+                let r2 = [
+                    simd.sub_f64s(r1[0], r0[0]),
+                    simd.sub_f64s(r1[1], r0[1]),
+                    simd.sub_f64s(r1[2], r0[2]),
+                ];
+                // c = r1 × r2 = r0 × r1 (r2 = r1 − r0)
+                let c = [
+                    simd.negate_mul_add_f64s(r0[2], r1[1], simd.mul_f64s(r0[1], r1[2])),
+                    simd.negate_mul_add_f64s(r0[0], r1[2], simd.mul_f64s(r0[2], r1[0])),
+                    simd.negate_mul_add_f64s(r0[1], r1[0], simd.mul_f64s(r0[0], r1[1])),
+                ];
+                let dot = |a: [S::f64s; 3], b: [S::f64s; 3]| {
+                    simd.mul_add_f64s(
+                        a[2],
+                        b[2],
+                        simd.mul_add_f64s(a[1], b[1], simd.mul_f64s(a[0], b[0])),
+                    )
+                };
+                let c2 = dot(c, c);
+                // r0·r2 = r0·r1 − |r0|² (|r0|² stored with the segment)
+                let d1 = dot(r0, r1);
+                let d2 = simd.sub_f64s(d1, sp(s[10]));
+                let n2 = simd.sqrt_f64s(dot(r2, r2));
+                let n1 = if chained {
+                    n_end
+                } else {
+                    simd.sqrt_f64s(dot(r1, r1))
+                };
+                n_end = n2;
+                let cs = if SMOOTHED {
+                    simd.add_f64s(c2, sp(s[8]))
+                } else {
+                    c2
+                };
+                let d = if VATISTAS {
+                    simd.sqrt_f64s(simd.mul_add_f64s(cs, cs, sp(s[9])))
+                } else {
+                    cs
+                };
+                // D > 0 wherever the pair counts (c² > ε²|r0|² ≥ 0), 0 where it is masked.
+                let mask = simd.greater_than_f64s(c2, sp(s[7]));
+                *b = [c[0], c[1], c[2], d1, d2, n1, n2, simd.select_f64s(mask, d, zero)];
             }
-        }
-        if let [s] = twos.remainder() {
-            let (k, c, _) = pair_chain::<S, VATISTAS, false>(simd, p, s, n_end);
-            for d in 0..3 {
-                u[d] = simd.mul_add_f64s(k, c[d], u[d]);
+            for (b, s) in buf.iter().zip(stage) {
+                let [cx, cy, cz, d1, d2, n1, n2, d] = *b;
+                let num = simd.negate_mul_add_f64s(d2, n1, simd.mul_f64s(d1, n2));
+                let den = simd.mul_f64s(simd.mul_f64s(n1, n2), d);
+                let k = simd.div_f64s(simd.mul_f64s(sp(s[6]), num), den);
+                let k = simd.select_f64s(simd.greater_than_f64s(d, zero), k, zero);
+                u[0] = simd.mul_add_f64s(k, cx, u[0]);
+                u[1] = simd.mul_add_f64s(k, cy, u[1]);
+                u[2] = simd.mul_add_f64s(k, cz, u[2]);
             }
         }
         *acc = u;
@@ -616,24 +631,16 @@ pub mod lanes {
             let mut acc = vec![[[zero; 3]; 2]; p[0].len() / 2];
             for tile in self.segs.chunks(TILE) {
                 let vatistas = tile.iter().any(|s| s[9] != 0.0);
-                let chained = 2 * tile.iter().filter(|s| s[11] != 0.0).count() > tile.len();
+                let smoothed = tile.iter().any(|s| s[8] != 0.0);
                 for (g, a) in acc.iter_mut().enumerate() {
-                    let pg: [[S::f64s; 3]; 2] = std::array::from_fn(|b| {
-                        [p[0][2 * g + b], p[1][2 * g + b], p[2][2 * g + b]]
-                    });
-                    match (chained, vatistas) {
-                        (true, true) => {
-                            for b in 0..2 {
-                                block::<S, true>(simd, pg[b], tile, &mut a[b]);
-                            }
+                    for (b, u) in a.iter_mut().enumerate() {
+                        let pg = [p[0][2 * g + b], p[1][2 * g + b], p[2][2 * g + b]];
+                        match (vatistas, smoothed) {
+                            (true, true) => staged::<S, true, true>(simd, pg, tile, u),
+                            (true, false) => staged::<S, true, false>(simd, pg, tile, u),
+                            (false, true) => staged::<S, false, true>(simd, pg, tile, u),
+                            (false, false) => staged::<S, false, false>(simd, pg, tile, u),
                         }
-                        (true, false) => {
-                            for b in 0..2 {
-                                block::<S, false>(simd, pg[b], tile, &mut a[b]);
-                            }
-                        }
-                        (false, true) => block2::<S, true>(simd, pg, tile, a),
-                        (false, false) => block2::<S, false>(simd, pg, tile, a),
                     }
                 }
             }
