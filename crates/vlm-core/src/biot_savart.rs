@@ -395,10 +395,9 @@ fn portable_chunk(targets: &[[f64; 3]], segs: &[[f64; 12]], out: &mut [[f64; 3]]
 pub mod lanes {
     //! One kernel source for every lane width that [`pulp`] dispatches to: x86-64 V3 (AVX2 + FMA,
     //! 4 f64 lanes) and aarch64 NEON (2 lanes). Targets sit in the lanes, each segment's constants
-    //! are broadcast. A tile of unchained segments is run two target registers per broadcast; a
-    //! tile of mostly chained ones (a wake's, [`super::SegmentSet`]) one register at a time, two
-    //! segments per iteration, each chained segment taking |r1| from the previous pair's |r2| (the
-    //! two-register form of that spills its accumulators on AVX2's 16 registers).
+    //! are broadcast. The summed velocity runs one target register at a time over stages of 32
+    //! segments in two passes (`staged`): geometry and roots, then divisions and sums; a segment
+    //! marked as chained ([`super::SegmentSet`]) takes |r1| from the previous pair's |r2|.
     //!
     //! The law is K&P eq. 10.115 rearranged to two square roots and one division per pair:
     //!
@@ -411,10 +410,12 @@ pub mod lanes {
     //!
     //! (the portable build's `f · (r0·r1/|r1| − r0·r2/|r2|)` with `f = 1/sqrt(D²)`: equal up to
     //! round-off). A tile of segments whose δ are all zero runs the variant without the third
-    //! root. Why plain `sqrt` and `/` here and estimates in the AVX-512 build: on AMD Zen 3 the
-    //! square-root/divide unit is fast and the FMA pipes are the limit; replacing even one of
-    //! the roots by `vrsqrtps` + a Newton step measured slower (benches/README), and trimming
-    //! FMA work (the two rearrangements above) measured faster.
+    //! root, and one of cut-off and Vatistas cores only the variant without the smoothing add. Why
+    //! plain `sqrt` and `/` here and estimates in the AVX-512 build: on AMD Zen 3 (a `vsqrtpd`
+    //! every ≈ 9 cycles, a `vdivpd` every ≈ 4.7, on one shared unit) an unchained pair is at that
+    //! unit's rate, yet replacing its start root by `vrsqrtps` + three Newton steps measured 1.6×
+    //! slower (the estimate's chain is long again), and combining two pairs' divisions measured no
+    //! faster (benches/README, "staged kernel").
     //!
     //! Same mask as the portable build: a pair with `|c|² ≤ ε²|r0|²` (or NaN) contributes exactly
     //! zero.
