@@ -593,7 +593,16 @@ pub mod lanes {
                 };
                 // D > 0 wherever the pair counts (c² > ε²|r0|² ≥ 0), 0 where it is masked.
                 let mask = simd.greater_than_f64s(c2, sp(s[7]));
-                *b = [c[0], c[1], c[2], d1, d2, n1, n2, simd.select_f64s(mask, d, zero)];
+                *b = [
+                    c[0],
+                    c[1],
+                    c[2],
+                    d1,
+                    d2,
+                    n1,
+                    n2,
+                    simd.select_f64s(mask, d, zero),
+                ];
             }
             for (b, s) in buf.iter().zip(stage) {
                 let [cx, cy, cz, d1, d2, n1, n2, d] = *b;
