@@ -27,8 +27,13 @@
 //! stored per segment) at many targets, in parallel over targets with rayon. On x86-64 with
 //! AVX-512F it runs [`avx512`]: eight targets in the lanes of a zmm register, one segment broadcast
 //! per iteration, square roots and the division by `rsqrt14` estimates refined by one
-//! fourth-order Newton–Raphson step (relative error below 2⁻⁵⁵, i.e. full f64 accuracy). Elsewhere
-//! (or when asked) it runs the portable loop with `sqrt` and `/`. Both are tested equal to round-off.
+//! fourth-order Newton–Raphson step (relative error below 2⁻⁵⁵, i.e. full f64 accuracy). With
+//! AVX2 + FMA or NEON it runs the [`lanes`] build (pulp, one generic source), and there it first
+//! takes the straight runs out of the set ([`SegmentSet::straight_runs`]: a prescribed wake's
+//! columns and rows, a flat wing's edges) and sums each as one line, telescoped to one root and
+//! one division per point ([`StraightRun`]; the 13 × 30 step with 400 rigid wake rows in half the
+//! time). The portable loop (`sqrt` and `/`, segment by segment) is the reference (or forced with
+//! `COROFSI_KERNELS=portable`); every build is tested equal to it to round-off.
 
 pub use kernel_dispatch::KernelPath;
 use rayon::prelude::*;
@@ -220,6 +225,122 @@ impl SegmentSet {
     }
 }
 
+/// Fewest chained segments [`SegmentSet::straight_runs`] turns into one [`StraightRun`].
+const MIN_RUN: usize = 4;
+
+/// Largest distance of a run's points from its line, relative to their distance from its origin,
+/// for the run to count as straight: 1e-13, far above the ≈ 1e-16 that rounding leaves on the
+/// points of a wake convected along a straight line, far below anything a curved wake has.
+const STRAIGHT_TOLERANCE: f64 = 1e-13;
+
+/// Chained cut-off segments on one straight line (a prescribed wake's column or row, a flat
+/// wing's ring edges): points `a + s_k t` (s_0 = 0 < s_1 < … < s_n), segment k from point k to
+/// k + 1 with circulation Γ_k. With P − a = along·t + w (w ⊥ t, h = |w|) and σ_k = s_k − along,
+/// K&P eq. 10.115 for segment k reduces to `Γ_k/(4π) (t × w)/h² (c_{k+1} − c_k)`,
+/// c_k = σ_k / sqrt(σ_k² + h²) (r1 × r2 = L t × w, r0·r1 = −L σ_k), and the run's sum telescopes:
+///
+/// ```text
+///     u = (t × w)/h² · Σ_k ΔΓ_k c_k,     ΔΓ_k = (Γ_{k−1} − Γ_k)/(4π),   Γ_{−1} = Γ_n = 0
+/// ```
+///
+/// one root and one division per point instead of per segment and no cross product per pair.
+/// The cut-off (zero within ε of the segment's line, |c|² ≤ ε²|r0|² ⟺ h ≤ ε) is the same for
+/// every segment of the run.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct StraightRun {
+    pub(crate) a: [f64; 3],
+    pub(crate) t: [f64; 3],
+    /// ε², the cut-off radius squared.
+    pub(crate) radius_sq: f64,
+    /// s_k, the points' positions along the line.
+    pub(crate) s: Vec<f64>,
+    /// ΔΓ_k/(4π) at each point.
+    pub(crate) dg: Vec<f64>,
+}
+
+impl SegmentSet {
+    /// Split the set into maximal straight runs of at least [`MIN_RUN`] chained cut-off
+    /// segments with one cut-off radius ([`StraightRun`]) and the other segments (chain marks
+    /// kept, except on a segment whose predecessor went into a run).
+    pub(crate) fn straight_runs(&self) -> (Vec<StraightRun>, Vec<[f64; 12]>) {
+        let data = &self.data;
+        let mut runs = Vec::new();
+        let mut rest = Vec::with_capacity(data.len());
+        let radius_sq = |s: &[f64; 12]| s[7] / s[10];
+        let cut_off = |s: &[f64; 12]| s[8] == 0.0 && s[9] == 0.0 && s[10] > 0.0;
+        let mut i = 0;
+        let mut after_run = false;
+        while i < data.len() {
+            let first = &data[i];
+            let mut end = i + 1;
+            if cut_off(first) {
+                let a = [first[0], first[1], first[2]];
+                let t0 = scale([first[3], first[4], first[5]], 1.0 / first[10].sqrt());
+                let e0 = radius_sq(first);
+                while end < data.len() {
+                    let s = &data[end];
+                    if s[11] == 0.0 || !cut_off(s) || (radius_sq(s) - e0).abs() > 1e-9 * e0 {
+                        break;
+                    }
+                    let d = sub([s[0] + s[3], s[1] + s[4], s[2] + s[5]], a);
+                    let along = dot(d, t0);
+                    let perp = sub(d, scale(t0, along));
+                    let forward = dot([s[3], s[4], s[5]], t0) > 0.0;
+                    let tol = STRAIGHT_TOLERANCE * along;
+                    if !(forward && dot(perp, perp) <= tol * tol) {
+                        break;
+                    }
+                    end += 1;
+                }
+            }
+            if end - i >= MIN_RUN {
+                runs.push(StraightRun::new(&data[i..end]));
+                after_run = true;
+            } else {
+                for s in &data[i..end] {
+                    let mut s = *s;
+                    if after_run {
+                        s[11] = 0.0;
+                        after_run = false;
+                    }
+                    rest.push(s);
+                }
+            }
+            i = end;
+        }
+        (runs, rest)
+    }
+}
+
+impl StraightRun {
+    /// The run of the chained, collinear segments `segs` (see [`SegmentSet::straight_runs`]).
+    fn new(segs: &[[f64; 12]]) -> Self {
+        let first = &segs[0];
+        let last = &segs[segs.len() - 1];
+        let a = [first[0], first[1], first[2]];
+        let b = [last[0] + last[3], last[1] + last[4], last[2] + last[5]];
+        let chord = sub(b, a);
+        let t = scale(chord, 1.0 / norm(chord));
+        let mut s = Vec::with_capacity(segs.len() + 1);
+        let mut dg = Vec::with_capacity(segs.len() + 1);
+        let mut previous = 0.0;
+        for seg in segs {
+            s.push(dot(sub([seg[0], seg[1], seg[2]], a), t));
+            dg.push(previous - seg[6]);
+            previous = seg[6];
+        }
+        s.push(dot(chord, t));
+        dg.push(previous);
+        Self {
+            a,
+            t,
+            radius_sq: first[7] / first[10],
+            s,
+            dg,
+        }
+    }
+}
+
 /// The 12 kernel constants of the segment `a`→`b` (see [`SegmentSet`]). A zero-length segment gets
 /// a zero mask threshold and |c|² = 0, so every kernel returns exactly zero for it.
 #[inline]
@@ -344,6 +465,13 @@ pub fn induced_velocities_with(
 ) {
     let n = targets.len().min(out.len());
     let path = path.or_portable();
+    // The lane builds sum straight runs of cut-off segments as lines (one root and one division
+    // per point, [`StraightRun`]); the portable and AVX-512 builds sum every segment.
+    let (runs, rest) = match path {
+        KernelPath::Avx2 | KernelPath::Neon => segments.straight_runs(),
+        _ => (Vec::new(), Vec::new()),
+    };
+    let lane_segs: &[[f64; 12]] = &rest;
     let segs = segments.raw();
     out[..n]
         .par_chunks_mut(CHUNK)
@@ -359,7 +487,8 @@ pub fn induced_velocities_with(
                 Some(simd) => simd.vectorize(lanes::Induced {
                     simd,
                     targets: t,
-                    segs,
+                    segs: lane_segs,
+                    runs: &runs,
                     out: o,
                 }),
                 None => portable_chunk(t, segs, o),
@@ -369,7 +498,8 @@ pub fn induced_velocities_with(
                 Some(simd) => simd.vectorize(lanes::Induced {
                     simd,
                     targets: t,
-                    segs,
+                    segs: lane_segs,
+                    runs: &runs,
                     out: o,
                 }),
                 None => portable_chunk(t, segs, o),
@@ -618,12 +748,73 @@ pub mod lanes {
         *acc = u;
     }
 
+    /// The velocity of a [`super::StraightRun`] at the targets in the lanes of `p`, added to
+    /// `acc`: one root and one division per point of the run (two sums, alternate points).
+    #[inline(always)]
+    fn straight_run<S: Simd>(
+        simd: S,
+        p: [S::f64s; 3],
+        run: &super::StraightRun,
+        acc: &mut [S::f64s; 3],
+    ) {
+        let sp = |v: f64| simd.splat_f64s(v);
+        let zero = sp(0.0);
+        let t = [sp(run.t[0]), sp(run.t[1]), sp(run.t[2])];
+        let q = [
+            simd.sub_f64s(p[0], sp(run.a[0])),
+            simd.sub_f64s(p[1], sp(run.a[1])),
+            simd.sub_f64s(p[2], sp(run.a[2])),
+        ];
+        let dot = |a: [S::f64s; 3], b: [S::f64s; 3]| {
+            simd.mul_add_f64s(
+                a[2],
+                b[2],
+                simd.mul_add_f64s(a[1], b[1], simd.mul_f64s(a[0], b[0])),
+            )
+        };
+        let along = dot(q, t);
+        let w = [
+            simd.negate_mul_add_f64s(along, t[0], q[0]),
+            simd.negate_mul_add_f64s(along, t[1], q[1]),
+            simd.negate_mul_add_f64s(along, t[2], q[2]),
+        ];
+        let h2 = dot(w, w);
+        let term = |sk: f64, gk: f64, sum: S::f64s| {
+            let sigma = simd.sub_f64s(sp(sk), along);
+            let r = simd.sqrt_f64s(simd.mul_add_f64s(sigma, sigma, h2));
+            simd.mul_add_f64s(sp(gk), simd.div_f64s(sigma, r), sum)
+        };
+        let (mut s0, mut s1) = (zero, zero);
+        let mut pairs = run.s.chunks_exact(2).zip(run.dg.chunks_exact(2));
+        for (sk, gk) in pairs.by_ref() {
+            s0 = term(sk[0], gk[0], s0);
+            s1 = term(sk[1], gk[1], s1);
+        }
+        if run.s.len() % 2 == 1 {
+            let k = run.s.len() - 1;
+            s0 = term(run.s[k], run.dg[k], s0);
+        }
+        // (t × w) Σ / h², zero within the cut-off (h² ≤ ε²; also where h² is NaN).
+        let k = simd.div_f64s(simd.add_f64s(s0, s1), h2);
+        let k = simd.select_f64s(simd.greater_than_f64s(h2, sp(run.radius_sq)), k, zero);
+        let tw = [
+            simd.negate_mul_add_f64s(t[2], w[1], simd.mul_f64s(t[1], w[2])),
+            simd.negate_mul_add_f64s(t[0], w[2], simd.mul_f64s(t[2], w[0])),
+            simd.negate_mul_add_f64s(t[1], w[0], simd.mul_f64s(t[0], w[1])),
+        ];
+        for d in 0..3 {
+            acc[d] = simd.mul_add_f64s(k, tw[d], acc[d]);
+        }
+    }
+
     /// [`super::induced_velocities`] on one chunk of targets (run under `S`'s features by
     /// `S::vectorize`, so that pulp's lane operations compile to that CPU's instructions).
     pub struct Induced<'a, S> {
         pub simd: S,
         pub targets: &'a [[f64; 3]],
         pub segs: &'a [[f64; 12]],
+        /// Straight runs of cut-off segments taken out of `segs` (their sum is added).
+        pub(crate) runs: &'a [super::StraightRun],
         pub out: &'a mut [[f64; 3]],
     }
 
@@ -651,6 +842,14 @@ pub mod lanes {
                             (false, true) => staged::<S, false, true>(simd, pg, tile, u),
                             (false, false) => staged::<S, false, false>(simd, pg, tile, u),
                         }
+                    }
+                }
+            }
+            for (g, a) in acc.iter_mut().enumerate() {
+                for (b, u) in a.iter_mut().enumerate() {
+                    let pg = [p[0][2 * g + b], p[1][2 * g + b], p[2][2 * g + b]];
+                    for run in self.runs {
+                        straight_run(simd, pg, run, u);
                     }
                 }
             }
@@ -1152,6 +1351,100 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// Straight runs ([`StraightRun`]: lines of chained cut-off segments, as a prescribed wake's
+    /// columns) give the velocities of the segment-by-segment portable sum to round-off, at
+    /// targets far, near, on the line's extension, within the cut-off and on a point; a bent
+    /// chain, a short chain and a Vatistas chain stay segments.
+    #[test]
+    fn straight_runs_equal_the_segment_sum() {
+        let mut state = 0x2545F4914F6CDD1Du64;
+        let mut rnd = move || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((state >> 11) as f64) / ((1u64 << 53) as f64) * 2.0 - 1.0
+        };
+        let mut segs = SegmentSet::new();
+        let mut targets: Vec<[f64; 3]> = (0..40).map(|_| [rnd(), rnd(), rnd()]).collect();
+        // (segments, kink at the middle point, core)
+        let lines = [
+            (400usize, 0.0, CUT),
+            (30, 0.0, CUT),
+            (3, 0.0, CUT),
+            (50, 1e-9, CUT),
+            (20, 0.0, Core::Vatistas { radius: 0.02 }),
+            (7, 0.0, Core::CutOff { radius: 1e-3 }),
+        ];
+        for (n, kink, core) in lines {
+            let a0 = [rnd(), rnd(), rnd()];
+            let dir = [rnd(), rnd(), rnd()];
+            let t = scale(dir, 1.0 / norm(dir));
+            let normal = scale(cross(t, [0.3, 0.5, 0.7]), 1.0);
+            let mut along = 0.0;
+            let mut a = a0;
+            for k in 0..n {
+                along += 0.005 + 0.02 * rnd().abs();
+                let off = if k >= n / 2 { kink * along } else { 0.0 };
+                let b = add(add(a0, scale(t, along)), scale(normal, off));
+                segs.push(a, b, rnd(), core);
+                if k % 37 == 5 && kink == 0.0 {
+                    // near the line, on its extension, on a point, within the cut-off (not on
+                    // the bent chain: a point on one piece's extension passes the other piece's
+                    // line at 1e-10, where both formulas lose every digit to cancellation)
+                    targets.push(add(a, scale(normal, 1e-3)));
+                    targets.push(add(a0, scale(t, -0.3)));
+                    targets.push(a);
+                    targets.push(add(a, scale(normal, 1e-12)));
+                }
+                a = b;
+            }
+        }
+        let (runs, rest) = segs.straight_runs();
+        let mut lengths: Vec<usize> = runs.iter().map(|r| r.s.len() - 1).collect();
+        lengths.sort_unstable();
+        // The 400-, 30- and 7-segment straight cut-off chains whole; the bent one (50 segments,
+        // a 1e-9 kink in the middle) only in pieces on either side of its kink; the 3-segment
+        // and the Vatistas chains not at all.
+        assert_eq!(lengths.len(), 5, "{lengths:?}");
+        assert_eq!(
+            [lengths[0], lengths[3], lengths[4]],
+            [7, 30, 400],
+            "{lengths:?}"
+        );
+        assert!(lengths[1..3].iter().all(|&l| l <= 26), "{lengths:?}");
+        assert_eq!(
+            runs.iter().map(|r| r.s.len() - 1).sum::<usize>() + rest.len(),
+            segs.len()
+        );
+        let mut reference = vec![[0.0; 3]; targets.len()];
+        induced_velocities_with(KernelPath::Portable, &targets, &segs, &mut reference);
+        let scale_ref = reference.iter().map(|v| norm(*v)).fold(0.0, f64::max);
+        // Far targets to 1e-13 of the largest velocity. At the targets 1e-3 from a line both
+        // formulas lose digits on the line's distant segments (their c_{k+1} − c_k, or K&P's
+        // r0·(r1/|r1| − r2/|r2|), is a difference of numbers near ±1): 7.4e-13 measured, 1e-12
+        // allowed (the Python parity tolerance).
+        let (mut far, mut near): (f64, f64) = (0.0, 0.0);
+        for path in KernelPath::available() {
+            let mut b = vec![[f64::NAN; 3]; targets.len()];
+            induced_velocities_with(path, &targets, &segs, &mut b);
+            for (j, (x, y)) in reference.iter().zip(&b).enumerate() {
+                for i in 0..3 {
+                    assert!(y[i].is_finite(), "{path}: {y:?}");
+                    let e = (x[i] - y[i]).abs() / scale_ref;
+                    if j < 40 {
+                        far = far.max(e);
+                    } else {
+                        near = near.max(e);
+                    }
+                }
+            }
+        }
+        assert!(far <= 1e-13, "far targets: {far:e} of the largest velocity");
+        assert!(near <= 1e-12, "targets on and near the lines: {near:e}");
+        let worst = far.max(near);
+        eprintln!("straight runs: largest difference {worst:e} of the largest velocity");
     }
 
     /// A tile of cut-off segments only (the lane-generic build's variant without the third root).
