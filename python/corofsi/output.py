@@ -21,7 +21,6 @@ import time as _time
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
-from xml.sax.saxutils import quoteattr
 
 import h5py
 import numpy as np
@@ -302,6 +301,19 @@ def _from_attr(value: Any) -> Any:
 # ------------------------------------------------------------------------------------------- VTU, PVD
 
 
+def _quoteattr(value: str) -> str:
+    """``value`` as a quoted XML attribute value: ``xml.sax.saxutils.quoteattr``'s rules and output,
+    without importing that module (it pulls in ``urllib.request``, ``http.client`` and ``ssl``, ~40 ms
+    of every run's start)."""
+    v = value.replace("&", "&amp;").replace(">", "&gt;").replace("<", "&lt;")
+    v = v.replace("\n", "&#10;").replace("\r", "&#13;").replace("\t", "&#9;")
+    if '"' in v:
+        if "'" in v:
+            return '"{}"'.format(v.replace('"', "&quot;"))
+        return f"'{v}'"
+    return f'"{v}"'
+
+
 def write_vtu(
     path: str | os.PathLike,
     points: ArrayLike,
@@ -350,7 +362,7 @@ def write_vtu(
         blocks.append(np.uint64(len(raw)).tobytes() + raw)
         comps = f' NumberOfComponents="{a.shape[1]}"' if a.ndim > 1 else ""
         tag = (
-            f'<DataArray type="{vtk_type}" Name={quoteattr(name)}{comps} '
+            f'<DataArray type="{vtk_type}" Name={_quoteattr(name)}{comps} '
             f'format="appended" offset="{offset}"/>'
         )
         offset += len(blocks[-1])
@@ -406,7 +418,7 @@ def write_pvd(
             except ValueError:
                 pass
         lines.append(
-            f'    <DataSet timestep="{float(t)!r}" group="" part="{part}" file={quoteattr(f.as_posix())}/>'
+            f'    <DataSet timestep="{float(t)!r}" group="" part="{part}" file={_quoteattr(f.as_posix())}/>'
         )
     lines += ["  </Collection>", "</VTKFile>", ""]
     path.write_text("\n".join(lines), encoding="utf-8")

@@ -80,6 +80,10 @@ def save(fig: Figure, path: str | os.PathLike) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
+    # tight_layout leaves a placeholder layout engine behind, for which savefig draws the whole figure
+    # once more before the real draw (a quarter of a small plot's time); no engine, the same pixels
+    with mpl.rc_context({"figure.autolayout": False, "figure.constrained_layout.use": False}):
+        fig.set_layout_engine(None)
     fig.savefig(path, dpi=DPI)
     fig.clear()
     return path

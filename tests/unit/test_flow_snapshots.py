@@ -101,3 +101,15 @@ def test_aero_runner_writes_delta_cp_too(tmp_path):
     assert np.allclose(
         lattice.cell_data["delta_cp"][0], lattice.cell_data["delta_p"][0] / (0.5 * 1.225 * 100.0)
     )
+
+
+def test_snapshot_quads_are_the_grid_quads_of_every_wake_length():
+    """The snapshots reuse kept quads (a growing wake is the first rows of a taller grid): the same
+    connectivity as grid_quads for every row count, read-only so that no writer can change the kept one."""
+    from corofsi.analysis.march import _snapshot_quads, grid_quads
+
+    for cols in (1, 6, 30):
+        for rows in range(0, 70):
+            q = _snapshot_quads(rows, cols)
+            assert q.dtype == np.int64 and np.array_equal(q, grid_quads(rows, cols)), (rows, cols)
+            assert not q.flags.writeable

@@ -156,6 +156,21 @@ def test_vtu_round_trip(tmp_path: Path):
         write_vtu(tmp_path / "bad.vtu", mesh.nodes, mesh.elements[:, :3])
 
 
+def test_xml_attributes_are_quoted_as_saxutils_quotes_them():
+    """The VTU/PVD writers quote names and paths themselves (xml.sax.saxutils costs ~40 ms of imports):
+    the same output as quoteattr for every string of the characters it treats specially."""
+    import itertools
+    from xml.sax.saxutils import quoteattr
+
+    from corofsi.output import _quoteattr
+
+    chars = ["a", "&", "<", ">", '"', "'", "\n", "\r", "\t", "é", " "]
+    for n in range(4):
+        for t in itertools.product(chars, repeat=n):
+            s = "".join(t)
+            assert _quoteattr(s) == quoteattr(s), repr(s)
+
+
 def test_pvd_lists_files_relative_to_itself(tmp_path: Path):
     mesh = rectangle_mesh(1.0, 1.0, 1, 1)
     files = [write_vtu(tmp_path / "snaps" / f"s{i}.vtu", mesh.nodes, mesh.elements) for i in range(3)]

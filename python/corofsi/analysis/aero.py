@@ -24,6 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from corofsi import aero
+from corofsi._prefetch import Prefetch
 from corofsi.analysis import RunOptions
 from corofsi.analysis.march import March, unsteady_lattice, write_flow_snapshot
 from corofsi.case import AeroAnalysis, Case, Flow, Motion, Wing, resolve
@@ -116,7 +117,10 @@ def run(case: Case, out: Path, options: RunOptions) -> dict[str, Any]:
     steps = analysis.n_steps
     move = _motion(analysis.motion, wing.chord)
     times, cl, cdi, cmy = (np.empty(steps) for _ in range(4))
-    with March(out, case.output, n_steps=steps, desc=case.name, progress=options.progress) as m:
+    # matplotlib (corofsi.plots, for cl_history.png) imports on a background thread while the lattice
+    # marches, the steps releasing the GIL; joined when the march ends (corofsi._prefetch)
+    plots = Prefetch("corofsi.plots", enabled=case.output.plots)
+    with plots, March(out, case.output, n_steps=steps, desc=case.name, progress=options.progress) as m:
         m.start_history({"analysis": "aero"}, snapshot_dirs=("surface", "wake"))
         m.start_progress()
         for k in range(steps):

@@ -29,6 +29,7 @@ Cadences (``[output]``): VTU snapshots every ``snapshot_every`` steps, 0 meaning
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Mapping
 from pathlib import Path
@@ -79,6 +80,19 @@ def grid_quads(rows: int, cols: int) -> NDArray[np.int64]:
     return np.column_stack([p, p + 1, p + cols + 2, p + cols + 1]).astype(np.int64)
 
 
+def _snapshot_quads(rows: int, cols: int) -> NDArray[np.int64]:
+    """:func:`grid_quads`, read-only, from a kept grid: a flow snapshot's lattice has the same quads
+    every time, and the first ``rows`` rows of a taller grid are the quads of a growing wake."""
+    return _kept_quads(1 << max(rows - 1, 0).bit_length(), cols)[: rows * cols]
+
+
+@functools.lru_cache(maxsize=16)
+def _kept_quads(rows: int, cols: int) -> NDArray[np.int64]:
+    q = grid_quads(rows, cols)
+    q.flags.writeable = False
+    return q
+
+
 def unsteady_lattice(
     case: Case,
     corners: NDArray,
@@ -127,7 +141,7 @@ def write_flow_snapshot(
     output.write_vtu(
         lattice_path,
         pts.reshape(-1, 3),
-        grid_quads(m, n),
+        _snapshot_quads(m, n),
         cell_data={
             "gamma": np.asarray(flow.gamma, dtype=float).ravel(),
             "delta_p": delta_p.ravel(),
@@ -139,7 +153,8 @@ def write_flow_snapshot(
     rows = wc.shape[0] - 1
     if rows > 0:
         wg = np.asarray(flow.wake_gamma, dtype=float)
-        output.write_vtu(wake_path, wc.reshape(-1, 3), grid_quads(rows, n), cell_data={"gamma": wg.ravel()})
+        quads = _snapshot_quads(rows, n)
+        output.write_vtu(wake_path, wc.reshape(-1, 3), quads, cell_data={"gamma": wg.ravel()})
     else:
         output.write_vtu(
             wake_path, np.zeros((4, 3)), np.array([[0, 1, 2, 3]]), cell_data={"gamma": np.zeros(1)}
