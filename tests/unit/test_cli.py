@@ -217,6 +217,17 @@ def test_console_script_is_installed(tmp_path: Path):
     assert proc.returncode == 0 and proc.stdout.startswith("corofsi ")
 
 
+def test_console_exits_with_the_status_of_main_after_freezing_the_collector(monkeypatch):
+    """The command's entry point: main's status as the exit status, the objects left frozen out of the
+    garbage collector just before (a faster interpreter shutdown); main itself never freezes."""
+    calls: list[str] = []
+    monkeypatch.setattr(cli, "main", lambda: calls.append("main") or 3)
+    monkeypatch.setattr(cli.gc, "freeze", lambda: calls.append("freeze"))
+    with pytest.raises(SystemExit) as exit_:
+        cli.console()
+    assert exit_.value.code == 3 and calls == ["main", "freeze"]
+
+
 @pytest.mark.parametrize(
     ("text", "expected"),
     [
