@@ -1271,27 +1271,31 @@ mod tests {
     /// Every build this CPU has against the portable reference, on random segments with both the
     /// cut-off and the Vatistas core (and targets on a segment's end and line). Tolerance: 1e-13 of
     /// the largest velocity (the builds differ by the order of the sums, FMA contraction, the
-    /// AVX-512 refined `rsqrt14`, and the single division of the lane-generic build).
+    /// AVX-512 refined `rsqrt14`, and the single division of the lane-generic build). Prints each
+    /// build's largest difference (the margin to the tolerance, e.g. for NEON under emulation).
     #[test]
     fn every_available_path_equals_portable_to_round_off() {
+        let mut worst = vec![0.0f64; KernelPath::ALL.len()];
         for (nt, ns) in [(203, 517), (5, 3), (64, 1500)] {
             let (targets, segs) = random_case(nt, ns);
             let mut a = vec![[0.0; 3]; targets.len()];
             induced_velocities_with(KernelPath::Portable, &targets, &segs, &mut a);
             let scale_ref = a.iter().map(|v| norm(*v)).fold(0.0, f64::max);
-            for path in KernelPath::available() {
+            for (k, path) in KernelPath::available().into_iter().enumerate() {
                 let mut b = vec![[f64::NAN; 3]; targets.len()];
                 induced_velocities_with(path, &targets, &segs, &mut b);
                 for (x, y) in a.iter().zip(&b) {
                     assert!(x.iter().chain(y.iter()).all(|v| v.is_finite()), "{path}");
                     for i in 0..3 {
-                        assert!(
-                            (x[i] - y[i]).abs() <= 1e-13 * scale_ref.max(norm(*x)),
-                            "{path}: {x:?} {y:?}"
-                        );
+                        let scale = scale_ref.max(norm(*x));
+                        worst[k] = worst[k].max((x[i] - y[i]).abs() / scale);
+                        assert!((x[i] - y[i]).abs() <= 1e-13 * scale, "{path}: {x:?} {y:?}");
                     }
                 }
             }
+        }
+        for (path, w) in KernelPath::available().into_iter().zip(&worst) {
+            eprintln!("{path}: largest difference from portable {w:e} of the largest velocity");
         }
     }
 
@@ -1496,17 +1500,21 @@ mod tests {
             } else {
                 1e-11
             };
+            let mut worst = 0.0f64;
             for (i, (p, nv)) in targets.iter().zip(&normals).enumerate() {
                 for (j, s) in segs.raw().iter().enumerate() {
                     let v = kernel_packed(*p, s);
                     let exact = dot(v, *nv);
+                    let scale = norm(v).max(1e-300);
+                    worst = worst.max((b[i * ns + j] - exact).abs() / scale);
                     assert!(
-                        (b[i * ns + j] - exact).abs() <= tol * norm(v).max(1e-300),
+                        (b[i * ns + j] - exact).abs() <= tol * scale,
                         "{path}: {} {exact}",
                         b[i * ns + j]
                     );
                 }
             }
+            eprintln!("{path} normal wash: largest difference {worst:e} of the pair's velocity");
         }
         // A zero-length segment kept by push_indexed induces exactly zero.
         let mut z = SegmentSet::new();
