@@ -76,7 +76,7 @@ pub fn segment_velocity(p: [f64; 3], a: [f64; 3], b: [f64; 3], core: Core) -> [f
 
 /// [`kernel_scalar`] with the segment's constants as stored in a [`SegmentSet`].
 #[inline(always)]
-fn kernel_packed(p: [f64; 3], s: &[f64; 12]) -> [f64; 3] {
+pub(crate) fn kernel_packed(p: [f64; 3], s: &[f64; 12]) -> [f64; 3] {
     kernel_scalar(
         p,
         [s[0], s[1], s[2]],
@@ -223,7 +223,7 @@ impl SegmentSet {
 /// The 12 kernel constants of the segment `a`→`b` (see [`SegmentSet`]). A zero-length segment gets
 /// a zero mask threshold and |c|² = 0, so every kernel returns exactly zero for it.
 #[inline]
-fn segment_constants(a: [f64; 3], b: [f64; 3], strength: f64, core: Core) -> [f64; 12] {
+pub(crate) fn segment_constants(a: [f64; 3], b: [f64; 3], strength: f64, core: Core) -> [f64; 12] {
     let r0 = sub(b, a);
     let r0_sq = dot(r0, r0);
     let (threshold, sigma, core4) = core.constants(r0_sq);

@@ -18,9 +18,10 @@ use faer::linalg::lu::partial_pivoting::factor::{lu_in_place, lu_in_place_scratc
 use faer::{Mat, Par};
 use rayon::prelude::*;
 
-use crate::biot_savart::{add, default_path, normal_wash, reflect_y, Core, SegmentSet};
+use crate::biot_savart::{add, default_path, normal_wash, reflect_y, Core, KernelPath, SegmentSet};
 use crate::error::{Result, VlmError};
 use crate::lattice::{ring_grid_edges, Lattice, NONE};
+use crate::ring_grid::{is_ring_grid, RingGrid};
 
 /// A vortex segment with its end points and the rings whose strengths it carries (± sign).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -89,8 +90,44 @@ pub fn bound_edges(lattice: &Lattice, steady_wake: Option<[f64; 3]>) -> Vec<Boun
 }
 
 /// The influence matrix (row-major, `n_panels²`) of `edges` on the lattice's collocation points
-/// along their normals, with the kernel regularisation `core` and optional images across y = 0.
+/// along their normals, with the kernel regularisation `core` and optional images across y = 0,
+/// on the build [`default_path`] chose.
 pub fn influence_matrix_rows(
+    lattice: &Lattice,
+    edges: &[BoundEdge],
+    core: Core,
+    mirror_y0: bool,
+) -> Vec<f64> {
+    influence_matrix_rows_with(default_path(), lattice, edges, core, mirror_y0)
+}
+
+/// [`influence_matrix_rows`] on the build `path` (tests and benchmarks; the portable one when this
+/// CPU lacks it). The lattice's own ring grid ([`bound_edges`] without a steady wake, the matrix
+/// a deforming surface needs every step) runs the grid kernels of [`RingGrid`] (shared end
+/// distances, segments in the lanes, ring columns summed in place); any other edge list, the
+/// edge-by-edge normal wash.
+pub fn influence_matrix_rows_with(
+    path: KernelPath,
+    lattice: &Lattice,
+    edges: &[BoundEdge],
+    core: Core,
+    mirror_y0: bool,
+) -> Vec<f64> {
+    if is_ring_grid(lattice, edges) {
+        return RingGrid::new(lattice, core).influence_rows(
+            path,
+            lattice.collocation_points(),
+            lattice.normals(),
+            mirror_y0,
+        );
+    }
+    edge_assembly(path, lattice, edges, core, mirror_y0)
+}
+
+/// The influence matrix of any edge list, edge by edge: each edge's normal wash at every
+/// collocation point ([`normal_wash`]) added to its two rings' columns with ±1.
+pub fn edge_assembly(
+    path: KernelPath,
     lattice: &Lattice,
     edges: &[BoundEdge],
     core: Core,
@@ -117,13 +154,7 @@ pub fn influence_matrix_rows(
             let k0 = blk * BLOCK;
             let nb = rows.len() / np;
             let mut wash = vec![0.0; nb * ns];
-            normal_wash(
-                default_path(),
-                &cp[k0..k0 + nb],
-                &nv[k0..k0 + nb],
-                &segs,
-                &mut wash,
-            );
+            normal_wash(path, &cp[k0..k0 + nb], &nv[k0..k0 + nb], &segs, &mut wash);
             for (row, w) in rows.chunks_mut(np).zip(wash.chunks(ns)) {
                 for (j, e) in edges.iter().enumerate() {
                     let mut v = w[per * j];

@@ -6,7 +6,8 @@
 //!    every step); collocation points and normals.
 //! 2. [`biot_savart`]: induced velocity of straight vortex segments, regularised.
 //! 3. [`influence`]: the influence matrix of the bound rings on the collocation points, factorised once
-//!    per geometry.
+//!    per geometry ([`ring_grid`]: its kernel on the ring grid, rebuilt every step on a deforming
+//!    surface, and the bound velocities of the loads).
 //! 4. [`wake`]: shed the trailing-edge row (Kutta condition), convect the wake.
 //! 5. [`loads`]: Kutta–Joukowski and unsteady pressure loads, coefficients.
 //! 6. [`unsteady`]: the solver that runs 1–5 per time step on a moving, deforming surface
@@ -21,6 +22,7 @@ pub mod influence;
 pub mod lattice;
 pub mod linear;
 pub mod loads;
+pub mod ring_grid;
 pub mod unsteady;
 pub mod wake;
 

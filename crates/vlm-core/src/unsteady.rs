@@ -25,7 +25,8 @@
 //! with that steady wake, so an unsteady run can start from it.
 
 use crate::biot_savart::{
-    add, cross, dot, induced_velocities, norm, reflect_y, scale, sub, Core, SegmentSet,
+    add, cross, default_path, dot, induced_velocities, norm, reflect_y, scale, sub, Core,
+    SegmentSet,
 };
 use crate::error::{Result, VlmError};
 use crate::influence::{
@@ -33,6 +34,7 @@ use crate::influence::{
 };
 use crate::lattice::{Lattice, NONE};
 use crate::loads::{dgamma_dt, edge_panels, kutta_joukowski, trefftz_plane};
+use crate::ring_grid::RingGrid;
 use crate::wake::Wake;
 
 /// Largest bound-velocity matrix (bytes) a rigid geometry keeps for its loads: one that stays in a
@@ -748,22 +750,16 @@ impl UnsteadyVlm {
         let np = m * n;
         let cut = self.surface_core();
         let mirror = self.cfg.mirror_y0;
-        let mut set = SegmentSet::with_capacity(2 * all_edges.len());
-        push_bound_chains(
-            &mut set,
-            all_edges,
-            |k| {
-                // In the unsteady list the trailing edges' wake share is in wake_velocity already.
+        // In the unsteady list the trailing edges' wake share is in wake_velocity already.
+        let bound_strengths: Vec<f64> = (0..all_edges.len())
+            .map(|k| {
                 let mut s = all_strengths[k];
                 if wake_velocity.is_some() && (m * n..(m + 1) * n).contains(&k) {
                     s -= newest[k - m * n];
                 }
                 s
-            },
-            cut,
-            mirror,
-            (m, n),
-        );
+            })
+            .collect();
         let mids: Vec<[f64; 3]> = force_edges
             .iter()
             .map(|e| scale(add(e.a, e.b), 0.5))
@@ -792,7 +788,28 @@ impl UnsteadyVlm {
                     *u = [v[(3 * k, 0)], v[(3 * k + 1, 0)], v[(3 * k + 2, 0)]];
                 }
             }
-            _ => induced_velocities(&mids, &set, &mut vb),
+            // A moving lattice (the unsteady list is its ring grid): the grid kernel.
+            (None, true) if all_edges.len() == 2 * m * n + m + n => {
+                RingGrid::new(&self.lattice, cut).induced_velocities(
+                    default_path(),
+                    &bound_strengths,
+                    &mids,
+                    mirror,
+                    &mut vb,
+                );
+            }
+            _ => {
+                let mut set = SegmentSet::with_capacity(2 * all_edges.len());
+                push_bound_chains(
+                    &mut set,
+                    all_edges,
+                    |k| bound_strengths[k],
+                    cut,
+                    mirror,
+                    (m, n),
+                );
+                induced_velocities(&mids, &set, &mut vb)
+            }
         }
         let rho = self.cfg.density;
         let mut forces = vec![[0.0; 3]; np];
