@@ -300,6 +300,8 @@ impl InfluenceSolver {
         }
         // Permute, then forward (unit L) and back (U) substitution on the row-major factors: a
         // single right-hand side of a few hundred unknowns, cheaper sequential than dispatched.
+        // Both sweeps take their row sums with the eight accumulators of `dot_slices`: a plain
+        // iterator sum is one chain of dependent adds (latency-bound, no SIMD).
         let n = self.n;
         let mut y: Vec<f64> = self.perm.iter().map(|&p| rhs[p]).collect();
         for i in 0..n {
@@ -308,11 +310,7 @@ impl InfluenceSolver {
         }
         for i in (0..n).rev() {
             let row = &self.factors[i * n..(i + 1) * n];
-            let s: f64 = row[i + 1..]
-                .iter()
-                .zip(&y[i + 1..])
-                .map(|(a, b)| a * b)
-                .sum();
+            let s = dot_slices(&row[i + 1..], &y[i + 1..]);
             y[i] = (y[i] - s) / row[i];
         }
         rhs.copy_from_slice(&y);
