@@ -19,8 +19,8 @@
 # "skipped: <why>" and exits 0 (CI calls it on machines that may lack them). Release builds,
 # because the emulated debug build is far slower; its own target directory (target-aarch64, or
 # NEON_TARGET_DIR) so that it never invalidates the host build. Measured on a shared 2-core AMD
-# EPYC: ≈ 9 min for a first build, 7–12 min per COROFSI_KERNELS value (vlm-core's linear and
-# unsteady tests dominate). Timings under emulation say nothing about an aarch64 CPU's speed:
+# EPYC: ≈ 9 min for a first build, 3 min (load 2) to 12 min (load 7) per COROFSI_KERNELS value
+# (vlm-core's linear and unsteady tests dominate). Timings under emulation say nothing about an aarch64 CPU's speed:
 # NEON_QEMU_TIME prints them only as a sanity ratio.
 set -euo pipefail
 
