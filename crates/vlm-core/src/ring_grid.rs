@@ -42,6 +42,28 @@ use crate::biot_savart::{
 };
 use crate::lattice::{ring_grid_edges, Lattice, NONE};
 
+/// Run the task `job` (an [`Influence`] or a [`Velocity`]) on the build `path`: pulp's V3 lanes
+/// for AVX2 and for AVX-512 (these kernels have one lane-generic source and no AVX-512 build),
+/// NEON on aarch64, the portable reference elsewhere or where the CPU lacks the features.
+macro_rules! run_on {
+    ($path:expr, $job:expr) => {{
+        let job = $job;
+        match $path {
+            #[cfg(target_arch = "x86_64")]
+            KernelPath::Avx2 | KernelPath::Avx512 => match pulp::x86::V3::try_new() {
+                Some(simd) => simd.vectorize(Lanes { simd, job }),
+                None => job.portable(),
+            },
+            #[cfg(target_arch = "aarch64")]
+            KernelPath::Neon => match pulp::aarch64::Neon::try_new() {
+                Some(simd) => simd.vectorize(Lanes { simd, job }),
+                None => job.portable(),
+            },
+            _ => job.portable(),
+        }
+    }};
+}
+
 /// The bound ring grid of one geometry, laid out for the lane kernels: point rows and edge rows
 /// padded to `stride` (a multiple of 8 lanes with room for the shifted loads of the spanwise rows).
 #[derive(Debug, Clone)]
@@ -201,19 +223,7 @@ impl RingGrid {
                     mirror,
                     out: rows,
                 };
-                match path {
-                    #[cfg(target_arch = "x86_64")]
-                    KernelPath::Avx2 | KernelPath::Avx512 => match pulp::x86::V3::try_new() {
-                        Some(simd) => simd.vectorize(Lanes { simd, job }),
-                        None => job.portable(),
-                    },
-                    #[cfg(target_arch = "aarch64")]
-                    KernelPath::Neon => match pulp::aarch64::Neon::try_new() {
-                        Some(simd) => simd.vectorize(Lanes { simd, job }),
-                        None => job.portable(),
-                    },
-                    _ => job.portable(),
-                }
+                run_on!(path, job);
             });
         a
     }
@@ -263,19 +273,7 @@ impl RingGrid {
                     mirror,
                     out: o,
                 };
-                match path {
-                    #[cfg(target_arch = "x86_64")]
-                    KernelPath::Avx2 | KernelPath::Avx512 => match pulp::x86::V3::try_new() {
-                        Some(simd) => simd.vectorize(Lanes { simd, job }),
-                        None => job.portable(),
-                    },
-                    #[cfg(target_arch = "aarch64")]
-                    KernelPath::Neon => match pulp::aarch64::Neon::try_new() {
-                        Some(simd) => simd.vectorize(Lanes { simd, job }),
-                        None => job.portable(),
-                    },
-                    _ => job.portable(),
-                }
+                run_on!(path, job);
             });
     }
 }
