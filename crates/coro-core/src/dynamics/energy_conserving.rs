@@ -30,20 +30,17 @@
 
 use rayon::prelude::*;
 
-use super::{
-    dot, matvec, norm, to_increment_coordinates, Dynamics, Evaluation, History, StepInfo, Stop,
-};
+use super::{dot, norm, to_increment_coordinates, Dynamics, Evaluation, History, StepInfo, Stop};
 use crate::corotation::{sandwich_add, Mat24, NodalState, Vec24};
 use crate::error::{CoroError, Result};
 use crate::loads::LoadCase;
 
-/// Per-element results at the end of the step: `T_t+Δt`, `f_iL,t+Δt`, its mid-step global force
-/// `T̄ᵀ f̄_L` and the strain energy.
-struct EndOfStep {
-    t: Mat24,
-    fl: Vec24,
-    f_mid: Vec24,
-    energy: f64,
+/// Per-element results at the end of the step, one slot per element: `T_t+Δt` and `f_iL,t+Δt`.
+/// Filled in place by [`evaluate`] (a 24 × 24 `T` per element is 4.6 KB: built once into its slot,
+/// never moved, and the two arrays become the next step's `T_t`, `f_iL,t` as they are).
+struct Ends {
+    t: Vec<Mat24>,
+    fl: Vec<Vec24>,
 }
 
 /// What the corrector keeps of an iterate: end state and velocity, per-element end data, mid-step
@@ -51,7 +48,7 @@ struct EndOfStep {
 struct Iterate {
     state: NodalState,
     v_new: Vec<f64>,
-    ends: Vec<EndOfStep>,
+    ends: Ends,
     fi_mid: Vec<f64>,
     u_new: f64,
     fe_m: Vec<f64>,
@@ -60,60 +57,73 @@ struct Iterate {
 /// A converged step: its report and the corrector's last iterate (see [`Iterate`]).
 struct Converged {
     info: StepInfo,
-    state: NodalState,
-    v_new: Vec<f64>,
-    ends: Vec<EndOfStep>,
-    fi_mid: Vec<f64>,
-    u_new: f64,
-    fe_m: Vec<f64>,
+    it: Iterate,
 }
 
+/// The element part of the residual at the end-of-step `state`: per element `T_t+Δt`, `f_iL,t+Δt`
+/// and the mid-step global force `((T_t + T_t+Δt)/2)ᵀ (f_iL,t + f_iL,t+Δt)/2` (paper eq. 5), summed
+/// into the free-DOF `f_i,m+`; and the strain energy. The element loop runs in parallel from 64
+/// elements on, each element writing its own slots.
 fn evaluate(
     d: &Dynamics,
     state: &NodalState,
     t_prev: &[Mat24],
     fl_prev: &[Vec24],
-) -> Result<(Vec<EndOfStep>, Vec<f64>, f64)> {
+) -> Result<(Ends, Vec<f64>, f64)> {
     let model = d.system.model();
-    let per = |e: usize| -> Result<EndOfStep> {
-        let kin = model.element_kinematics(e, state);
-        if !kin.is_finite() {
-            return Err(CoroError::Diverged {
-                step: d.steps + 1,
-                reason: format!("element {e} collapsed (non-finite frame)"),
-            });
-        }
-        let fl = model.element_local_stiffness(e) * kin.p_local;
-        let tbar = (t_prev[e] + kin.t) * 0.5;
-        let fbar = (fl_prev[e] + fl) * 0.5;
-        let f_mid = tbar.tr_mul(&fbar);
-        let energy = 0.5 * kin.p_local.dot(&fl);
-        Ok(EndOfStep {
-            t: kin.t,
-            fl,
-            f_mid,
-            energy,
-        })
-    };
     let n_el = model.mesh().n_elements();
-    let results: Vec<Result<EndOfStep>> = if n_el >= 64 {
-        (0..n_el)
-            .into_par_iter()
+    let mut ends = Ends {
+        t: vec![Mat24::zeros(); n_el],
+        fl: vec![Vec24::zeros(); n_el],
+    };
+    let mut f_mid = vec![Vec24::zeros(); n_el];
+    let mut energy = vec![0.0; n_el];
+    // `true` where the element's frame came out finite
+    let per =
+        |(e, (((t, fl), fm), u)): (usize, (((&mut Mat24, &mut Vec24), &mut Vec24), &mut f64))| {
+            let kin = model.element_kinematics(e, state);
+            if !kin.is_finite() {
+                return false;
+            }
+            *fl = model.element_local_stiffness(e) * kin.p_local;
+            let fbar = (fl_prev[e] + *fl) * 0.5;
+            // T̄ᵀ f̄ with T̄ = (T_t + T_t+Δt)/2, without forming T̄
+            *fm = (t_prev[e].tr_mul(&fbar) + kin.t.tr_mul(&fbar)) * 0.5;
+            *u = 0.5 * kin.p_local.dot(fl);
+            t.copy_from(&kin.t);
+            true
+        };
+    let finite: Vec<bool> = if n_el >= 64 {
+        ends.t
+            .par_iter_mut()
+            .zip(ends.fl.par_iter_mut())
+            .zip(f_mid.par_iter_mut())
+            .zip(energy.par_iter_mut())
+            .enumerate()
             .with_min_len(16)
             .map(per)
             .collect()
     } else {
-        (0..n_el).map(per).collect()
+        ends.t
+            .iter_mut()
+            .zip(ends.fl.iter_mut())
+            .zip(f_mid.iter_mut())
+            .zip(energy.iter_mut())
+            .enumerate()
+            .map(per)
+            .collect()
     };
-    let mut ends = Vec::with_capacity(n_el);
-    let mut full = vec![0.0; model.n_dofs()];
-    let mut u = 0.0;
-    for (e, r) in results.into_iter().enumerate() {
-        let end = r?;
-        model.scatter(e, &end.f_mid, &mut full);
-        u += end.energy;
-        ends.push(end);
+    if let Some(e) = finite.iter().position(|ok| !ok) {
+        return Err(CoroError::Diverged {
+            step: d.steps + 1,
+            reason: format!("element {e} collapsed (non-finite frame)"),
+        });
     }
+    let mut full = vec![0.0; model.n_dofs()];
+    for (e, fm) in f_mid.iter().enumerate() {
+        model.scatter(e, fm, &mut full);
+    }
+    let u = energy.iter().sum();
     Ok((ends, d.system.assembler().to_free(&full), u))
 }
 
@@ -202,7 +212,7 @@ pub(super) fn step(d: &mut Dynamics, loads: &LoadCase) -> Result<StepInfo> {
             let zero = vec![0.0; d.velocity.len()];
             factorise_corrector(d, &state_t, &t_prev, &fl_prev, loads, &zero)?;
         }
-        let mv = matvec(&d.mass, &d.velocity);
+        let mv = d.mass_product.apply(&d.velocity);
         let mut paper: Vec<f64> = fe_t
             .iter()
             .zip(fi_mid_prev.iter())
@@ -243,7 +253,7 @@ pub(super) fn step(d: &mut Dynamics, loads: &LoadCase) -> Result<StepInfo> {
                     .zip(&d.velocity)
                     .map(|(a, b)| (a - b) / dt)
                     .collect();
-                let inertia = matvec(&d.mass, &dv);
+                let inertia = d.mass_product.apply(&dv);
                 let vsum: Vec<f64> = v_new
                     .iter()
                     .zip(&d.velocity)
@@ -278,25 +288,20 @@ pub(super) fn step(d: &mut Dynamics, loads: &LoadCase) -> Result<StepInfo> {
         let modified = d.options.modified_newton;
         let (_, it, info) =
             super::newton_corrector(d, Vec::from(starts), modified, residual, factorise)?;
-        Ok(Converged {
-            info,
-            state: it.state,
-            v_new: it.v_new,
-            ends: it.ends,
-            fi_mid: it.fi_mid,
-            u_new: it.u_new,
-            fe_m: it.fe_m,
-        })
+        Ok(Converged { info, it })
     })();
     match result {
         Ok(Converged {
             info,
-            state,
-            v_new,
-            ends,
-            fi_mid,
-            u_new,
-            fe_m,
+            it:
+                Iterate {
+                    state,
+                    v_new,
+                    ends,
+                    fi_mid,
+                    u_new,
+                    fe_m,
+                },
         }) => {
             // Energies of the step: ΔW = Δpᵀ f_e,m+, ΔD = Δpᵀ C Δp / Δt.
             let dp: Vec<f64> = {
@@ -309,15 +314,13 @@ pub(super) fn step(d: &mut Dynamics, loads: &LoadCase) -> Result<StepInfo> {
             d.energies.external_work += dot(&dp, &fe_m);
             let cdp = d.damping_times(&dp);
             d.energies.damping_work += dot(&dp, &cdp) / dt;
-            d.energies.kinetic = 0.5 * dot(&v_new, &matvec(&d.mass, &v_new));
+            d.energies.kinetic = 0.5 * dot(&v_new, &d.mass_product.apply(&v_new));
             d.energies.strain = u_new;
             d.state = state;
             d.velocity = v_new;
-            let (t_new, fl_new): (Vec<Mat24>, Vec<Vec24>) =
-                ends.into_iter().map(|e| (e.t, e.fl)).unzip();
             d.history = History::EnergyConserving {
-                t_prev: t_new,
-                fl_prev: fl_new,
+                t_prev: ends.t,
+                fl_prev: ends.fl,
                 fi_mid_prev: fi_mid,
                 // The LU now holds the last corrector matrix K̄_T,m+ (or, if the predictor already
                 // converged, the previous K̄_T,m−): the next predictor's K̄_T,m−.

@@ -197,6 +197,9 @@ pub struct Dynamics {
     /// Free × free mass and initial linear stiffness (same pattern as the tangent).
     pub(crate) mass: SparseColMat<usize, f64>,
     pub(crate) k0: SparseColMat<usize, f64>,
+    /// `mass` and `k0` for products ([`RowProduct`]).
+    pub(crate) mass_product: RowProduct,
+    pub(crate) k0_product: RowProduct,
     pub(crate) state: NodalState,
     /// Free-DOF velocity.
     pub(crate) velocity: Vec<f64>,
@@ -226,18 +229,61 @@ impl std::fmt::Debug for Dynamics {
     }
 }
 
-pub(crate) fn matvec(a: &SparseColMat<usize, f64>, x: &[f64]) -> Vec<f64> {
-    let mut y = vec![0.0; a.nrows()];
-    let (cp, ri, v) = (a.symbolic().col_ptr(), a.symbolic().row_idx(), a.val());
-    for j in 0..a.ncols() {
-        let xj = x[j];
-        if xj != 0.0 {
-            for k in cp[j]..cp[j + 1] {
-                y[ri[k]] += v[k] * xj;
+/// A constant sparse matrix kept for products `A x` only (the mass, the initial stiffness): row by
+/// row, with the exact zeros of the assembled pattern dropped (that pattern is the tangent's, six
+/// DOFs per node pair, while a flat shell's consistent mass couples translations with translations
+/// and rotations with rotations only). Each entry of `A x` is one dot product: no scatter.
+#[derive(Debug, Clone)]
+pub(crate) struct RowProduct {
+    row_ptr: Vec<usize>,
+    col: Vec<u32>,
+    val: Vec<f64>,
+}
+
+impl RowProduct {
+    pub(crate) fn new(a: &SparseColMat<usize, f64>) -> Self {
+        let (cp, ri, v) = (a.symbolic().col_ptr(), a.symbolic().row_idx(), a.val());
+        let n = a.nrows();
+        let mut count = vec![0usize; n + 1];
+        for k in 0..v.len() {
+            if v[k] != 0.0 {
+                count[ri[k] + 1] += 1;
             }
         }
+        for i in 0..n {
+            count[i + 1] += count[i];
+        }
+        let row_ptr = count.clone();
+        let mut next = count;
+        let nnz = row_ptr[n];
+        let mut col = vec![0u32; nnz];
+        let mut val = vec![0.0; nnz];
+        for j in 0..a.ncols() {
+            for k in cp[j]..cp[j + 1] {
+                if v[k] != 0.0 {
+                    let i = ri[k];
+                    col[next[i]] = j as u32;
+                    val[next[i]] = v[k];
+                    next[i] += 1;
+                }
+            }
+        }
+        Self { row_ptr, col, val }
     }
-    y
+
+    /// `A x`.
+    pub(crate) fn apply(&self, x: &[f64]) -> Vec<f64> {
+        (0..self.row_ptr.len() - 1)
+            .map(|i| {
+                let r = self.row_ptr[i]..self.row_ptr[i + 1];
+                self.col[r.clone()]
+                    .iter()
+                    .zip(&self.val[r])
+                    .map(|(&j, v)| v * x[j as usize])
+                    .sum()
+            })
+            .collect()
+    }
 }
 
 /// `K ← K · diag(I, T_s(Δθₐ))` on an element block (see [`Dynamics::increment_tangents`]).
@@ -431,6 +477,8 @@ impl Dynamics {
             scheme,
             options,
             system,
+            mass_product: RowProduct::new(&mass),
+            k0_product: RowProduct::new(&k0),
             mass,
             k0,
             state: NodalState::undeformed(n_nodes),
@@ -538,7 +586,7 @@ impl Dynamics {
                 *load_prev = None;
             }
         }
-        self.energies.kinetic = 0.5 * dot(&self.velocity, &matvec(&self.mass, &self.velocity));
+        self.energies.kinetic = 0.5 * dot(&self.velocity, &self.mass_product.apply(&self.velocity));
         self.energies.strain = self.strain_energy();
         Ok(())
     }
@@ -697,7 +745,7 @@ impl Dynamics {
     /// Strain energy of the current state.
     pub fn strain_energy(&self) -> f64 {
         match &self.history {
-            History::Linear { p, .. } => 0.5 * dot(p, &matvec(&self.k0, p)),
+            History::Linear { p, .. } => 0.5 * dot(p, &self.k0_product.apply(p)),
             _ => self.system.model().strain_energy(&self.state),
         }
     }
@@ -707,12 +755,12 @@ impl Dynamics {
         let (a, b) = self.options.rayleigh;
         let mut y = vec![0.0; x.len()];
         if a != 0.0 {
-            for (yi, mi) in y.iter_mut().zip(matvec(&self.mass, x)) {
+            for (yi, mi) in y.iter_mut().zip(self.mass_product.apply(x)) {
                 *yi += a * mi;
             }
         }
         if b != 0.0 {
-            for (yi, ki) in y.iter_mut().zip(matvec(&self.k0, x)) {
+            for (yi, ki) in y.iter_mut().zip(self.k0_product.apply(x)) {
                 *yi += b * ki;
             }
         }

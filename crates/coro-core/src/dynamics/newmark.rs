@@ -16,8 +16,8 @@
 //! trapezoidal `Δpᵀ (f_ext,t + f_ext,t+Δt)/2`.
 
 use super::{
-    dot, matvec, newton_corrector, norm, to_increment_coordinates, Dynamics, Evaluation, History,
-    StepInfo, Stop,
+    dot, newton_corrector, norm, to_increment_coordinates, Dynamics, Evaluation, History, StepInfo,
+    Stop,
 };
 use crate::corotation::NodalState;
 use crate::error::{CoroError, Result};
@@ -108,7 +108,7 @@ pub(super) fn step_nonlinear(d: &mut Dynamics, loads: &LoadCase) -> Result<StepI
             } else {
                 fe_first.clone()
             };
-            let inertia = matvec(&d.mass, &a_new);
+            let inertia = d.mass_product.apply(&a_new);
             let damping = d.damping_times(&v_new);
             let g: Vec<f64> = (0..dp.len())
                 .map(|i| fi[i] + damping[i] + inertia[i] - fe_new[i])
@@ -181,7 +181,7 @@ fn finish(d: &mut Dynamics, dp: &[f64], fe_t: &[f64], fe_new: &[f64], v_new: &[f
     d.energies.external_work += dot(dp, &favg);
     let cdp = d.damping_times(dp);
     d.energies.damping_work += dot(dp, &cdp) / dt;
-    d.energies.kinetic = 0.5 * dot(v_new, &matvec(&d.mass, v_new));
+    d.energies.kinetic = 0.5 * dot(v_new, &d.mass_product.apply(v_new));
 }
 
 /// One step of the linear trapezoidal rule with the load `loads` at t + Δt (initial geometry).
@@ -209,17 +209,17 @@ pub(super) fn step_linear(d: &mut Dynamics, loads: &LoadCase) -> Result<StepInfo
     let (acc_t, fe_t) = match (acceleration.clone(), load_prev.clone()) {
         (Some(a), Some(f)) => (a, f),
         _ => {
-            let kp = matvec(&d.k0, &p);
+            let kp = d.k0_product.apply(&p);
             let cv = d.damping_times(&d.velocity);
             let r: Vec<f64> = (0..p.len()).map(|i| fe_new[i] - kp[i] - cv[i]).collect();
             (solve_mass(d, &r)?, fe_new.clone())
         }
     };
-    let kp = matvec(&d.k0, &p);
+    let kp = d.k0_product.apply(&p);
     let mterm: Vec<f64> = (0..p.len())
         .map(|i| 4.0 * d.velocity[i] / dt + acc_t[i])
         .collect();
-    let mv = matvec(&d.mass, &mterm);
+    let mv = d.mass_product.apply(&mterm);
     let cv = d.damping_times(&d.velocity);
     let mut dp: Vec<f64> = (0..p.len())
         .map(|i| fe_new[i] - kp[i] + mv[i] + cv[i])
@@ -247,7 +247,7 @@ pub(super) fn step_linear(d: &mut Dynamics, loads: &LoadCase) -> Result<StepInfo
     })?;
     d.check_divergence(&state, &v_new)?;
     finish(d, &dp, &fe_t, &fe_new, &v_new);
-    d.energies.strain = 0.5 * dot(&p_new, &matvec(&d.k0, &p_new));
+    d.energies.strain = 0.5 * dot(&p_new, &d.k0_product.apply(&p_new));
     d.state = state;
     d.velocity = v_new;
     if let History::Linear {
