@@ -60,6 +60,9 @@ struct Converged {
     it: Iterate,
 }
 
+/// One element's output slots in [`evaluate`]: `T_t+Δt`, `f_iL,t+Δt`, mid-step force, strain energy.
+type ElementSlots<'a> = (((&'a mut Mat24, &'a mut Vec24), &'a mut Vec24), &'a mut f64);
+
 /// The element part of the residual at the end-of-step `state`: per element `T_t+Δt`, `f_iL,t+Δt`
 /// and the mid-step global force `((T_t + T_t+Δt)/2)ᵀ (f_iL,t + f_iL,t+Δt)/2` (paper eq. 5), summed
 /// into the free-DOF `f_i,m+`; and the strain energy. The element loop runs in parallel from 64
@@ -79,20 +82,19 @@ fn evaluate(
     let mut f_mid = vec![Vec24::zeros(); n_el];
     let mut energy = vec![0.0; n_el];
     // `true` where the element's frame came out finite
-    let per =
-        |(e, (((t, fl), fm), u)): (usize, (((&mut Mat24, &mut Vec24), &mut Vec24), &mut f64))| {
-            let kin = model.element_kinematics(e, state);
-            if !kin.is_finite() {
-                return false;
-            }
-            *fl = model.element_local_stiffness(e) * kin.p_local;
-            let fbar = (fl_prev[e] + *fl) * 0.5;
-            // T̄ᵀ f̄ with T̄ = (T_t + T_t+Δt)/2, without forming T̄
-            *fm = (t_prev[e].tr_mul(&fbar) + kin.t.tr_mul(&fbar)) * 0.5;
-            *u = 0.5 * kin.p_local.dot(fl);
-            t.copy_from(&kin.t);
-            true
-        };
+    let per = |(e, (((t, fl), fm), u)): (usize, ElementSlots<'_>)| {
+        let kin = model.element_kinematics(e, state);
+        if !kin.is_finite() {
+            return false;
+        }
+        *fl = model.element_local_stiffness(e) * kin.p_local;
+        let fbar = (fl_prev[e] + *fl) * 0.5;
+        // T̄ᵀ f̄ with T̄ = (T_t + T_t+Δt)/2, without forming T̄
+        *fm = (t_prev[e].tr_mul(&fbar) + kin.t.tr_mul(&fbar)) * 0.5;
+        *u = 0.5 * kin.p_local.dot(fl);
+        t.copy_from(&kin.t);
+        true
+    };
     let finite: Vec<bool> = if n_el >= 64 {
         ends.t
             .par_iter_mut()
