@@ -572,6 +572,62 @@ pub mod lanes {
         v
     }
 
+    /// `a · b` per lane.
+    #[inline(always)]
+    fn dot3<S: Simd>(simd: S, a: [S::f64s; 3], b: [S::f64s; 3]) -> S::f64s {
+        simd.mul_add_f64s(
+            a[2],
+            b[2],
+            simd.mul_add_f64s(a[1], b[1], simd.mul_f64s(a[0], b[0])),
+        )
+    }
+
+    /// The geometry of one pair that every kernel here needs before its roots (segment `s` against
+    /// the targets in the lanes of `p`).
+    struct PairGeometry<S: Simd> {
+        /// `r1 = P − A`, `r2 = r1 − r0 = P − B`.
+        r1: [S::f64s; 3],
+        r2: [S::f64s; 3],
+        /// `c = r0 × r1 (= r1 × r2)` and `|c|²`.
+        c: [S::f64s; 3],
+        c2: S::f64s,
+        /// `r0·r1` and `r0·r2 = r0·r1 − |r0|²` (|r0|² stored with the segment).
+        d1: S::f64s,
+        d2: S::f64s,
+    }
+
+    #[inline(always)]
+    fn pair_geometry<S: Simd>(simd: S, p: [S::f64s; 3], s: &[f64; 12]) -> PairGeometry<S> {
+        let sp = |v: f64| simd.splat_f64s(v);
+        let r1 = [
+            simd.sub_f64s(p[0], sp(s[0])),
+            simd.sub_f64s(p[1], sp(s[1])),
+            simd.sub_f64s(p[2], sp(s[2])),
+        ];
+        let r0 = [sp(s[3]), sp(s[4]), sp(s[5])];
+        let r2 = [
+            simd.sub_f64s(r1[0], r0[0]),
+            simd.sub_f64s(r1[1], r0[1]),
+            simd.sub_f64s(r1[2], r0[2]),
+        ];
+        let c = [
+            simd.negate_mul_add_f64s(r0[2], r1[1], simd.mul_f64s(r0[1], r1[2])),
+            simd.negate_mul_add_f64s(r0[0], r1[2], simd.mul_f64s(r0[2], r1[0])),
+            simd.negate_mul_add_f64s(r0[1], r1[0], simd.mul_f64s(r0[0], r1[1])),
+        ];
+        let c2 = dot3(simd, c, c);
+        let d1 = dot3(simd, r0, r1);
+        let d2 = simd.sub_f64s(d1, sp(s[10]));
+        PairGeometry {
+            r1,
+            r2,
+            c,
+            c2,
+            d1,
+            d2,
+        }
+    }
+
     /// One pair (segment `s` against the targets in the lanes of `p`): `(k, c)` with the velocity
     /// increment `k · c` per lane. `VATISTAS` selects the denominator with the third square root.
     #[inline(always)]
@@ -594,40 +650,20 @@ pub mod lanes {
         n1_prev: S::f64s,
     ) -> (S::f64s, [S::f64s; 3], S::f64s) {
         let sp = |v: f64| simd.splat_f64s(v);
-        let r1 = [
-            simd.sub_f64s(p[0], sp(s[0])),
-            simd.sub_f64s(p[1], sp(s[1])),
-            simd.sub_f64s(p[2], sp(s[2])),
-        ];
-        let r0 = [sp(s[3]), sp(s[4]), sp(s[5])];
-        let r2 = [
-            simd.sub_f64s(r1[0], r0[0]),
-            simd.sub_f64s(r1[1], r0[1]),
-            simd.sub_f64s(r1[2], r0[2]),
-        ];
-        // c = r1 × r2 = r0 × r1 (r2 = r1 − r0)
-        let c = [
-            simd.negate_mul_add_f64s(r0[2], r1[1], simd.mul_f64s(r0[1], r1[2])),
-            simd.negate_mul_add_f64s(r0[0], r1[2], simd.mul_f64s(r0[2], r1[0])),
-            simd.negate_mul_add_f64s(r0[1], r1[0], simd.mul_f64s(r0[0], r1[1])),
-        ];
-        let dot = |a: [S::f64s; 3], b: [S::f64s; 3]| {
-            simd.mul_add_f64s(
-                a[2],
-                b[2],
-                simd.mul_add_f64s(a[1], b[1], simd.mul_f64s(a[0], b[0])),
-            )
-        };
-        let c2 = dot(c, c);
-        // r0·r2 = r0·r1 − |r0|² (|r0|² stored with the segment)
-        let d1 = dot(r0, r1);
-        let d2 = simd.sub_f64s(d1, sp(s[10]));
+        let PairGeometry {
+            r1,
+            r2,
+            c,
+            c2,
+            d1,
+            d2,
+        } = pair_geometry(simd, p, s);
         let n1 = if CHAINED {
             n1_prev
         } else {
-            simd.sqrt_f64s(dot(r1, r1))
+            simd.sqrt_f64s(dot3(simd, r1, r1))
         };
-        let n2 = simd.sqrt_f64s(dot(r2, r2));
+        let n2 = simd.sqrt_f64s(dot3(simd, r2, r2));
         let num = simd.negate_mul_add_f64s(d2, n1, simd.mul_f64s(d1, n2));
         let den = simd.mul_f64s(n1, n2);
         let cs = simd.add_f64s(c2, sp(s[8]));
@@ -676,39 +712,19 @@ pub mod lanes {
                 // formed afresh: carried as r1 − r0 along a chain its round-off would grow.)
                 let chained = !first && s[11] != 0.0;
                 first = false;
-                let r1 = [
-                    simd.sub_f64s(p[0], sp(s[0])),
-                    simd.sub_f64s(p[1], sp(s[1])),
-                    simd.sub_f64s(p[2], sp(s[2])),
-                ];
-                let r0 = [sp(s[3]), sp(s[4]), sp(s[5])];
-                let r2 = [
-                    simd.sub_f64s(r1[0], r0[0]),
-                    simd.sub_f64s(r1[1], r0[1]),
-                    simd.sub_f64s(r1[2], r0[2]),
-                ];
-                // c = r1 × r2 = r0 × r1 (r2 = r1 − r0)
-                let c = [
-                    simd.negate_mul_add_f64s(r0[2], r1[1], simd.mul_f64s(r0[1], r1[2])),
-                    simd.negate_mul_add_f64s(r0[0], r1[2], simd.mul_f64s(r0[2], r1[0])),
-                    simd.negate_mul_add_f64s(r0[1], r1[0], simd.mul_f64s(r0[0], r1[1])),
-                ];
-                let dot = |a: [S::f64s; 3], b: [S::f64s; 3]| {
-                    simd.mul_add_f64s(
-                        a[2],
-                        b[2],
-                        simd.mul_add_f64s(a[1], b[1], simd.mul_f64s(a[0], b[0])),
-                    )
-                };
-                let c2 = dot(c, c);
-                // r0·r2 = r0·r1 − |r0|² (|r0|² stored with the segment)
-                let d1 = dot(r0, r1);
-                let d2 = simd.sub_f64s(d1, sp(s[10]));
-                let n2 = simd.sqrt_f64s(dot(r2, r2));
+                let PairGeometry {
+                    r1,
+                    r2,
+                    c,
+                    c2,
+                    d1,
+                    d2,
+                } = pair_geometry(simd, p, s);
+                let n2 = simd.sqrt_f64s(dot3(simd, r2, r2));
                 let n1 = if chained {
                     n_end
                 } else {
-                    simd.sqrt_f64s(dot(r1, r1))
+                    simd.sqrt_f64s(dot3(simd, r1, r1))
                 };
                 n_end = n2;
                 let cs = if SMOOTHED {
@@ -765,20 +781,13 @@ pub mod lanes {
             simd.sub_f64s(p[1], sp(run.a[1])),
             simd.sub_f64s(p[2], sp(run.a[2])),
         ];
-        let dot = |a: [S::f64s; 3], b: [S::f64s; 3]| {
-            simd.mul_add_f64s(
-                a[2],
-                b[2],
-                simd.mul_add_f64s(a[1], b[1], simd.mul_f64s(a[0], b[0])),
-            )
-        };
-        let along = dot(q, t);
+        let along = dot3(simd, q, t);
         let w = [
             simd.negate_mul_add_f64s(along, t[0], q[0]),
             simd.negate_mul_add_f64s(along, t[1], q[1]),
             simd.negate_mul_add_f64s(along, t[2], q[2]),
         ];
-        let h2 = dot(w, w);
+        let h2 = dot3(simd, w, w);
         let term = |sk: f64, gk: f64, sum: S::f64s| {
             let sigma = simd.sub_f64s(sp(sk), along);
             let r = simd.sqrt_f64s(simd.mul_add_f64s(sigma, sigma, h2));
