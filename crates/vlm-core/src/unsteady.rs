@@ -258,9 +258,58 @@ pub struct UnsteadyVlm {
     /// Unsteady steps solved on the current geometry (0 after a change of corners).
     steps_on_geometry: usize,
     /// On a geometry held for more than one step: the bound rings' velocity at the segment
-    /// midpoints per unit Γ, transposed ([`bound_velocity_matrix`]), so the loads take `Bᵀ Γ`
-    /// instead of the pairwise sum.
-    bound_velocity: Option<faer::Mat<f64>>,
+    /// midpoints per unit Γ ([`BoundVelocity`]), so the loads take `Bᵀ Γ` instead of the pairwise
+    /// sum.
+    bound_velocity: Option<BoundVelocity>,
+}
+
+/// The bound rings' velocity at the bound segments' midpoints per unit Γ, transposed (rings ×
+/// components, [`bound_velocity_matrix`]), kept while the geometry is held: the loads take `Bᵀ Γ`.
+#[derive(Debug, Clone)]
+enum BoundVelocity {
+    /// All three components (columns `3k + d`).
+    Full(faer::Mat<f64>),
+    /// A lattice in a plane z = const (a flat wing in its own frame): every segment and midpoint
+    /// lies in the plane, so the in-plane components of `B` are exactly zero (checked) and only the
+    /// normal one is kept (columns `k`): a third of the bytes that `Bᵀ Γ` reads every step.
+    Normal(faer::Mat<f64>),
+}
+
+impl BoundVelocity {
+    fn new(full: faer::Mat<f64>) -> Self {
+        let mids = full.ncols() / 3;
+        let in_plane_zero =
+            (0..mids).all(|k| (0..2).all(|d| full.col(3 * k + d).iter().all(|&v| v == 0.0)));
+        if in_plane_zero {
+            BoundVelocity::Normal(faer::Mat::from_fn(full.nrows(), mids, |r, k| {
+                full[(r, 3 * k + 2)]
+            }))
+        } else {
+            BoundVelocity::Full(full)
+        }
+    }
+
+    /// `Bᵀ Γ`: the velocity at every midpoint.
+    fn apply(&self, gamma: &[f64], out: &mut [[f64; 3]]) {
+        let b = match self {
+            BoundVelocity::Full(b) | BoundVelocity::Normal(b) => b,
+        };
+        let mut v = faer::Mat::<f64>::zeros(b.ncols(), 1);
+        faer::linalg::matmul::matmul(
+            &mut v,
+            faer::Accum::Replace,
+            b.transpose(),
+            faer::ColRef::from_slice(gamma).as_mat(),
+            1.0,
+            faer::Par::rayon(0),
+        );
+        for (k, u) in out.iter_mut().enumerate() {
+            *u = match self {
+                BoundVelocity::Full(_) => [v[(3 * k, 0)], v[(3 * k + 1, 0)], v[(3 * k + 2, 0)]],
+                BoundVelocity::Normal(_) => [0.0, 0.0, v[(k, 0)]],
+            };
+        }
+    }
 }
 
 impl UnsteadyVlm {
@@ -771,23 +820,12 @@ impl UnsteadyVlm {
             && self.steps_on_geometry >= 1
             && 3 * mids.len() * np * 8 <= BOUND_VELOCITY_MATRIX_BYTES
         {
-            self.bound_velocity = Some(bound_velocity_matrix(&mids, all_edges, np, cut, mirror));
+            self.bound_velocity = Some(BoundVelocity::new(bound_velocity_matrix(
+                &mids, all_edges, np, cut, mirror,
+            )));
         }
         match (&self.bound_velocity, wake_velocity.is_some()) {
-            (Some(b), true) => {
-                let mut v = faer::Mat::<f64>::zeros(b.ncols(), 1);
-                faer::linalg::matmul::matmul(
-                    &mut v,
-                    faer::Accum::Replace,
-                    b.transpose(),
-                    faer::ColRef::from_slice(&self.gamma).as_mat(),
-                    1.0,
-                    faer::Par::rayon(0),
-                );
-                for (k, u) in vb.iter_mut().enumerate() {
-                    *u = [v[(3 * k, 0)], v[(3 * k + 1, 0)], v[(3 * k + 2, 0)]];
-                }
-            }
+            (Some(b), true) => b.apply(&self.gamma, &mut vb),
             // A moving lattice (the unsteady list is its ring grid): the grid kernel.
             (None, true) if all_edges.len() == 2 * m * n + m + n => {
                 RingGrid::new(&self.lattice, cut).induced_velocities(
@@ -1075,6 +1113,42 @@ mod tests {
                         "{k} {d}: {bg} {}",
                         u[d]
                     );
+                }
+            }
+        }
+    }
+
+    /// On a lattice in a plane z = const the in-plane components of `B` are exactly zero, so only
+    /// the normal one is kept, and `Bᵀ Γ` is the full product's velocity to round-off; a curved
+    /// lattice keeps all three.
+    #[test]
+    fn a_flat_lattice_keeps_only_the_normal_bound_velocity() {
+        let (m, n) = (5, 9);
+        for (flat, camber) in [(true, 0.0), (false, 0.02)] {
+            let corners: Vec<[f64; 3]> = rect(m, n, 0.4, 1.1)
+                .into_iter()
+                .map(|p| [p[0], p[1] + 0.6, 0.3 + camber * p[0] * p[1]])
+                .collect();
+            let lattice = Lattice::new(m, n, &corners).unwrap();
+            let edges = bound_edges(&lattice, None);
+            let gamma: Vec<f64> = (0..m * n).map(|k| 1.0 + (0.7 * k as f64).sin()).collect();
+            let mids: Vec<[f64; 3]> = edges.iter().map(|e| scale(add(e.a, e.b), 0.5)).collect();
+            let full =
+                bound_velocity_matrix(&mids, &edges, m * n, Core::CutOff { radius: 1e-9 }, true);
+            let product: Vec<[f64; 3]> = (0..mids.len())
+                .map(|k| {
+                    [0, 1, 2].map(|d| (0..m * n).map(|r| full[(r, 3 * k + d)] * gamma[r]).sum())
+                })
+                .collect();
+            let b = BoundVelocity::new(full);
+            assert_eq!(matches!(b, BoundVelocity::Normal(_)), flat);
+            let mut v = vec![[0.0; 3]; mids.len()];
+            b.apply(&gamma, &mut v);
+            let scale_ref = product.iter().map(|u| norm(*u)).fold(0.0, f64::max);
+            assert!(scale_ref > 0.0);
+            for (u, w) in v.iter().zip(&product) {
+                for d in 0..3 {
+                    assert!((u[d] - w[d]).abs() <= 1e-14 * scale_ref, "{u:?} {w:?}");
                 }
             }
         }
