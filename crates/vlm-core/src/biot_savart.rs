@@ -233,25 +233,31 @@ const MIN_RUN: usize = 4;
 /// points of a wake convected along a straight line, far below anything a curved wake has.
 const STRAIGHT_TOLERANCE: f64 = 1e-13;
 
-/// Chained cut-off segments on one straight line (a prescribed wake's column or row, a flat
+/// Chained segments of one core on one straight line (a prescribed wake's column or row, a flat
 /// wing's ring edges): points `a + s_k t` (s_0 = 0 < s_1 < … < s_n), segment k from point k to
 /// k + 1 with circulation Γ_k. With P − a = along·t + w (w ⊥ t, h = |w|) and σ_k = s_k − along,
-/// K&P eq. 10.115 for segment k reduces to `Γ_k/(4π) (t × w)/h² (c_{k+1} − c_k)`,
+/// K&P eq. 10.115 for segment k reduces to `Γ_k/(4π) (t × w)/D(h) (c_{k+1} − c_k)`,
 /// c_k = σ_k / sqrt(σ_k² + h²) (r1 × r2 = L t × w, r0·r1 = −L σ_k), and the run's sum telescopes:
 ///
 /// ```text
-///     u = (t × w)/h² · Σ_k ΔΓ_k c_k,     ΔΓ_k = (Γ_{k−1} − Γ_k)/(4π),   Γ_{−1} = Γ_n = 0
+///     u = (t × w)/D(h) · Σ_k ΔΓ_k c_k,     ΔΓ_k = (Γ_{k−1} − Γ_k)/(4π),   Γ_{−1} = Γ_n = 0
 /// ```
 ///
 /// one root and one division per point instead of per segment and no cross product per pair.
-/// The cut-off (zero within ε of the segment's line, |c|² ≤ ε²|r0|² ⟺ h ≤ ε) is the same for
-/// every segment of the run.
+/// The core's factor is the same for every segment of the line (|c|² = L² h²): D = h² (cut-off),
+/// h² + r_c² (smoothed), sqrt(h⁴ + δ⁴) (Vatistas). So is the cut-off's mask (zero within ε of the
+/// line: |c|² ≤ ε²|r0|² ⟺ h ≤ ε); the finite cores' "on the line" mask (h ≤ 1e-12 L_k) is taken at
+/// the run's longest segment, where their velocity is below 1e-12 L/r_c of its scale.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct StraightRun {
     pub(crate) a: [f64; 3],
     pub(crate) t: [f64; 3],
-    /// ε², the cut-off radius squared.
+    /// The mask on h²: ε², the cut-off radius squared; 1e-24 L_max² for the finite cores.
     pub(crate) radius_sq: f64,
+    /// r_c² of a smoothed core (D = h² + r_c²), else 0.
+    pub(crate) smoothing_sq: f64,
+    /// δ⁴ of a Vatistas core (D = sqrt(h⁴ + δ⁴)), else 0.
+    pub(crate) core4: f64,
     /// s_k, the points' positions along the line.
     pub(crate) s: Vec<f64>,
     /// ΔΓ_k/(4π) at each point.
@@ -259,27 +265,26 @@ pub(crate) struct StraightRun {
 }
 
 impl SegmentSet {
-    /// Split the set into maximal straight runs of at least [`MIN_RUN`] chained cut-off
-    /// segments with one cut-off radius ([`StraightRun`]) and the other segments (chain marks
-    /// kept, except on a segment whose predecessor went into a run).
+    /// Split the set into maximal straight runs of at least [`MIN_RUN`] chained segments of one
+    /// core ([`StraightRun`]) and the other segments (chain marks kept, except on a segment whose
+    /// predecessor went into a run).
     pub(crate) fn straight_runs(&self) -> (Vec<StraightRun>, Vec<[f64; 12]>) {
         let data = &self.data;
         let mut runs = Vec::new();
         let mut rest = Vec::with_capacity(data.len());
-        let radius_sq = |s: &[f64; 12]| s[7] / s[10];
-        let cut_off = |s: &[f64; 12]| s[8] == 0.0 && s[9] == 0.0 && s[10] > 0.0;
         let mut i = 0;
         let mut after_run = false;
         while i < data.len() {
             let first = &data[i];
             let mut end = i + 1;
-            if cut_off(first) {
+            if let Some((kind, c0)) = run_core(first) {
                 let a = [first[0], first[1], first[2]];
                 let t0 = scale([first[3], first[4], first[5]], 1.0 / first[10].sqrt());
-                let e0 = radius_sq(first);
                 while end < data.len() {
                     let s = &data[end];
-                    if s[11] == 0.0 || !cut_off(s) || (radius_sq(s) - e0).abs() > 1e-9 * e0 {
+                    let same_core =
+                        run_core(s).is_some_and(|(k, c)| k == kind && (c - c0).abs() <= 1e-9 * c0);
+                    if s[11] == 0.0 || !same_core {
                         break;
                     }
                     let d = sub([s[0] + s[3], s[1] + s[4], s[2] + s[5]], a);
@@ -312,8 +317,26 @@ impl SegmentSet {
     }
 }
 
+/// The core of a segment as [`SegmentSet::straight_runs`] matches it: (0, ε²) cut-off, (1, r_c²)
+/// smoothed, (2, δ⁴) Vatistas, per unit length (from the stored constants); None for a zero-length
+/// segment.
+fn run_core(s: &[f64; 12]) -> Option<(u8, f64)> {
+    let r0_sq = s[10];
+    // (NaN compares false)
+    if r0_sq.is_nan() || r0_sq <= 0.0 {
+        return None;
+    }
+    match (s[8] != 0.0, s[9] != 0.0) {
+        (false, false) => Some((0, s[7] / r0_sq)),
+        (true, false) => Some((1, s[8] / r0_sq)),
+        (false, true) => Some((2, s[9] / (r0_sq * r0_sq))),
+        (true, true) => None,
+    }
+}
+
 impl StraightRun {
-    /// The run of the chained, collinear segments `segs` (see [`SegmentSet::straight_runs`]).
+    /// The run of the chained, collinear segments `segs` of one core (see
+    /// [`SegmentSet::straight_runs`]).
     fn new(segs: &[[f64; 12]]) -> Self {
         let first = &segs[0];
         let last = &segs[segs.len() - 1];
@@ -331,10 +354,25 @@ impl StraightRun {
         }
         s.push(dot(chord, t));
         dg.push(previous);
+        let (kind, constant) = run_core(first).unwrap_or((0, 0.0));
+        let (radius_sq, smoothing_sq, core4) = match kind {
+            0 => (constant, 0.0, 0.0),
+            // the finite cores' on-line mask ε²|r0|² = 1e-24 |r0|⁴, at the longest segment
+            k => {
+                let mask = segs.iter().map(|g| g[7] / g[10]).fold(0.0, f64::max);
+                if k == 1 {
+                    (mask, constant, 0.0)
+                } else {
+                    (mask, 0.0, constant)
+                }
+            }
+        };
         Self {
             a,
             t,
-            radius_sq: first[7] / first[10],
+            radius_sq,
+            smoothing_sq,
+            core4,
             s,
             dg,
         }
@@ -465,8 +503,8 @@ pub fn induced_velocities_with(
 ) {
     let n = targets.len().min(out.len());
     let path = path.or_portable();
-    // The lane builds sum straight runs of cut-off segments as lines (one root and one division
-    // per point, [`StraightRun`]); the portable and AVX-512 builds sum every segment.
+    // The lane builds sum straight runs of segments as lines (one root and one division per
+    // point, [`StraightRun`]); the portable and AVX-512 builds sum every segment.
     let (runs, rest) = match path {
         KernelPath::Avx2 | KernelPath::Neon => segments.straight_runs(),
         _ => (Vec::new(), Vec::new()),
@@ -803,8 +841,15 @@ pub mod lanes {
             let k = run.s.len() - 1;
             s0 = term(run.s[k], run.dg[k], s0);
         }
-        // (t × w) Σ / h², zero within the cut-off (h² ≤ ε²; also where h² is NaN).
-        let k = simd.div_f64s(simd.add_f64s(s0, s1), h2);
+        // (t × w) Σ / D(h), zero within the cut-off (h² ≤ ε²; also where h² is NaN).
+        let den = if run.core4 != 0.0 {
+            simd.sqrt_f64s(simd.mul_add_f64s(h2, h2, sp(run.core4)))
+        } else if run.smoothing_sq != 0.0 {
+            simd.add_f64s(h2, sp(run.smoothing_sq))
+        } else {
+            h2
+        };
+        let k = simd.div_f64s(simd.add_f64s(s0, s1), den);
         let k = simd.select_f64s(simd.greater_than_f64s(h2, sp(run.radius_sq)), k, zero);
         let tw = [
             simd.negate_mul_add_f64s(t[2], w[1], simd.mul_f64s(t[1], w[2])),
@@ -822,7 +867,7 @@ pub mod lanes {
         pub simd: S,
         pub targets: &'a [[f64; 3]],
         pub segs: &'a [[f64; 12]],
-        /// Straight runs of cut-off segments taken out of `segs` (their sum is added).
+        /// Straight runs taken out of `segs` (their sum is added).
         pub(crate) runs: &'a [super::StraightRun],
         pub out: &'a mut [[f64; 3]],
     }
@@ -1366,10 +1411,10 @@ mod tests {
         }
     }
 
-    /// Straight runs ([`StraightRun`]: lines of chained cut-off segments, as a prescribed wake's
-    /// columns) give the velocities of the segment-by-segment portable sum to round-off, at
-    /// targets far, near, on the line's extension, within the cut-off and on a point; a bent
-    /// chain, a short chain and a Vatistas chain stay segments.
+    /// Straight runs ([`StraightRun`]: lines of chained segments of one core, as a prescribed
+    /// wake's columns) give the velocities of the segment-by-segment portable sum to round-off, at
+    /// targets far, near, on the line's extension, within the cut-off and on a point, for the
+    /// cut-off, smoothed and Vatistas cores; a bent chain and a short chain stay segments.
     #[test]
     fn straight_runs_equal_the_segment_sum() {
         let mut state = 0x2545F4914F6CDD1Du64;
@@ -1389,6 +1434,7 @@ mod tests {
             (50, 1e-9, CUT),
             (20, 0.0, Core::Vatistas { radius: 0.02 }),
             (7, 0.0, Core::CutOff { radius: 1e-3 }),
+            (60, 0.0, Core::Smoothed { radius: 0.01 }),
         ];
         for (n, kink, core) in lines {
             let a0 = [rnd(), rnd(), rnd()];
@@ -1417,16 +1463,25 @@ mod tests {
         let (runs, rest) = segs.straight_runs();
         let mut lengths: Vec<usize> = runs.iter().map(|r| r.s.len() - 1).collect();
         lengths.sort_unstable();
-        // The 400-, 30- and 7-segment straight cut-off chains whole; the bent one (50 segments,
-        // a 1e-9 kink in the middle) only in pieces on either side of its kink; the 3-segment
-        // and the Vatistas chains not at all.
-        assert_eq!(lengths.len(), 5, "{lengths:?}");
+        // The 400-, 30- and 7-segment straight cut-off chains, the 20-segment Vatistas one and
+        // the 60-segment smoothed one whole; the bent one (50 segments, a 1e-9 kink in the
+        // middle) only in pieces on either side of its kink; the 3-segment chain not at all.
+        assert_eq!(lengths.len(), 7, "{lengths:?}");
+        let whole: Vec<usize> = lengths.iter().copied().filter(|&l| l > 26).collect();
+        assert_eq!(whole, [30, 60, 400], "{lengths:?}");
         assert_eq!(
-            [lengths[0], lengths[3], lengths[4]],
-            [7, 30, 400],
+            lengths.iter().filter(|&&l| l == 7 || l == 20).count(),
+            2,
             "{lengths:?}"
         );
-        assert!(lengths[1..3].iter().all(|&l| l <= 26), "{lengths:?}");
+        assert!(
+            lengths
+                .iter()
+                .filter(|&&l| l != 7 && l != 20 && l <= 26)
+                .count()
+                == 2,
+            "{lengths:?}"
+        );
         assert_eq!(
             runs.iter().map(|r| r.s.len() - 1).sum::<usize>() + rest.len(),
             segs.len()
