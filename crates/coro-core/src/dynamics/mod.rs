@@ -814,3 +814,40 @@ impl Dynamics {
         s
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::problems::clamped_square_plate;
+
+    /// The row-wise product drops the pattern's exact zeros and gives `A x` to round-off: the plate's
+    /// consistent mass (translations couple with translations, rotations with rotations only) keeps
+    /// well under half of its pattern.
+    #[test]
+    fn row_product_equals_the_sparse_product_without_the_zeros() {
+        let (model, fixed) = clamped_square_plate(4).unwrap();
+        let system = NonlinearSystem::new(model, &fixed).unwrap();
+        let d =
+            Dynamics::new(system, Scheme::EnergyConserving, DynamicsOptions::new(1e-3)).unwrap();
+        for a in [&d.mass, &d.k0] {
+            let p = RowProduct::new(a);
+            let x: Vec<f64> = (0..a.ncols()).map(|j| (0.37 * j as f64).sin()).collect();
+            let mut y = vec![0.0; a.nrows()];
+            let (cp, ri, v) = (a.symbolic().col_ptr(), a.symbolic().row_idx(), a.val());
+            for j in 0..a.ncols() {
+                for k in cp[j]..cp[j + 1] {
+                    y[ri[k]] += v[k] * x[j];
+                }
+            }
+            let got = p.apply(&x);
+            let scale = y.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            for (g, w) in got.iter().zip(&y) {
+                assert!((g - w).abs() <= 1e-13 * scale, "{g} {w}");
+            }
+            assert_eq!(p.val.len(), v.iter().filter(|&&w| w != 0.0).count());
+        }
+        let kept = RowProduct::new(&d.mass).val.len() as f64 / d.mass.val().len() as f64;
+        eprintln!("the mass keeps {kept:.3} of its pattern");
+        assert!(kept < 0.5, "the mass keeps {kept:.2} of its pattern");
+    }
+}
