@@ -617,12 +617,16 @@ impl Dynamics {
     /// One step of the current Δt; on a corrector failure, two of Δt/2 (recursively, `depth` levels),
     /// the state restored to the start of the step if those fail as well.
     fn step_with_halvings(&mut self, loads: &LoadCase, depth: usize) -> Result<StepInfo> {
-        let snapshot = if depth > 0 { self.snapshot() } else { None };
         let err = match self.raw_step(loads) {
             Ok(info) => return Ok(info),
             Err(e @ (CoroError::NotConverged { .. } | CoroError::Diverged { .. })) => e,
             Err(e) => return Err(e),
         };
+        // Both nonlinear schemes write the state, velocity, energies and history only once a step
+        // has converged (the energy-conserving one puts its history back on failure), so the start
+        // of the step that the halves may have to restore is taken now, after the failure, rather
+        // than copied before every step (the T of every element, 4.6 KB each).
+        let snapshot = if depth > 0 { self.snapshot() } else { None };
         let Some(snap) = snapshot else {
             return Err(err);
         };
