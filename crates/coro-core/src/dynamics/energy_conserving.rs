@@ -95,25 +95,21 @@ fn evaluate(
         t.copy_from(&kin.t);
         true
     };
+    // Each element's slots, zipped: parallel (`par_iter_mut`) from 64 elements on, else in turn.
+    macro_rules! slots {
+        ($iter:ident) => {
+            ends.t
+                .$iter()
+                .zip(ends.fl.$iter())
+                .zip(f_mid.$iter())
+                .zip(energy.$iter())
+                .enumerate()
+        };
+    }
     let finite: Vec<bool> = if n_el >= 64 {
-        ends.t
-            .par_iter_mut()
-            .zip(ends.fl.par_iter_mut())
-            .zip(f_mid.par_iter_mut())
-            .zip(energy.par_iter_mut())
-            .enumerate()
-            .with_min_len(16)
-            .map(per)
-            .collect()
+        slots!(par_iter_mut).with_min_len(16).map(per).collect()
     } else {
-        ends.t
-            .iter_mut()
-            .zip(ends.fl.iter_mut())
-            .zip(f_mid.iter_mut())
-            .zip(energy.iter_mut())
-            .enumerate()
-            .map(per)
-            .collect()
+        slots!(iter_mut).map(per).collect()
     };
     if let Some(e) = finite.iter().position(|ok| !ok) {
         return Err(CoroError::Diverged {
