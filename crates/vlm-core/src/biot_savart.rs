@@ -688,20 +688,14 @@ pub mod lanes {
         n1_prev: S::f64s,
     ) -> (S::f64s, [S::f64s; 3], S::f64s) {
         let sp = |v: f64| simd.splat_f64s(v);
-        let PairGeometry {
-            r1,
-            r2,
-            c,
-            c2,
-            d1,
-            d2,
-        } = pair_geometry(simd, p, s);
+        let g = pair_geometry(simd, p, s);
+        let (c, c2, d1, d2) = (g.c, g.c2, g.d1, g.d2);
         let n1 = if CHAINED {
             n1_prev
         } else {
-            simd.sqrt_f64s(dot3(simd, r1, r1))
+            simd.sqrt_f64s(dot3(simd, g.r1, g.r1))
         };
-        let n2 = simd.sqrt_f64s(dot3(simd, r2, r2));
+        let n2 = simd.sqrt_f64s(dot3(simd, g.r2, g.r2));
         let num = simd.negate_mul_add_f64s(d2, n1, simd.mul_f64s(d1, n2));
         let den = simd.mul_f64s(n1, n2);
         let cs = simd.add_f64s(c2, sp(s[8]));
@@ -750,19 +744,13 @@ pub mod lanes {
                 // formed afresh: carried as r1 − r0 along a chain its round-off would grow.)
                 let chained = !first && s[11] != 0.0;
                 first = false;
-                let PairGeometry {
-                    r1,
-                    r2,
-                    c,
-                    c2,
-                    d1,
-                    d2,
-                } = pair_geometry(simd, p, s);
-                let n2 = simd.sqrt_f64s(dot3(simd, r2, r2));
+                let g = pair_geometry(simd, p, s);
+                let (c, c2, d1, d2) = (g.c, g.c2, g.d1, g.d2);
+                let n2 = simd.sqrt_f64s(dot3(simd, g.r2, g.r2));
                 let n1 = if chained {
                     n_end
                 } else {
-                    simd.sqrt_f64s(dot3(simd, r1, r1))
+                    simd.sqrt_f64s(dot3(simd, g.r1, g.r1))
                 };
                 n_end = n2;
                 let cs = if SMOOTHED {

@@ -289,37 +289,26 @@ pub(super) fn step(d: &mut Dynamics, loads: &LoadCase) -> Result<StepInfo> {
         Ok(Converged { info, it })
     })();
     match result {
-        Ok(Converged {
-            info,
-            it:
-                Iterate {
-                    state,
-                    v_new,
-                    ends,
-                    fi_mid,
-                    u_new,
-                    fe_m,
-                },
-        }) => {
+        Ok(Converged { info, it }) => {
             // Energies of the step: ΔW = Δpᵀ f_e,m+, ΔD = Δpᵀ C Δp / Δt.
             let dp: Vec<f64> = {
-                let mut s = vec![0.0; v_new.len()];
+                let mut s = vec![0.0; it.v_new.len()];
                 for i in 0..s.len() {
-                    s[i] = 0.5 * dt * (v_new[i] + d.velocity[i]);
+                    s[i] = 0.5 * dt * (it.v_new[i] + d.velocity[i]);
                 }
                 s
             };
-            d.energies.external_work += dot(&dp, &fe_m);
+            d.energies.external_work += dot(&dp, &it.fe_m);
             let cdp = d.damping_times(&dp);
             d.energies.damping_work += dot(&dp, &cdp) / dt;
-            d.energies.kinetic = 0.5 * dot(&v_new, &d.mass_product.apply(&v_new));
-            d.energies.strain = u_new;
-            d.state = state;
-            d.velocity = v_new;
+            d.energies.kinetic = 0.5 * dot(&it.v_new, &d.mass_product.apply(&it.v_new));
+            d.energies.strain = it.u_new;
+            d.state = it.state;
+            d.velocity = it.v_new;
             d.history = History::EnergyConserving {
-                t_prev: ends.t,
-                fl_prev: ends.fl,
-                fi_mid_prev: fi_mid,
+                t_prev: it.ends.t,
+                fl_prev: it.ends.fl,
+                fi_mid_prev: it.fi_mid,
                 // The LU now holds the last corrector matrix K̄_T,m+ (or, if the predictor already
                 // converged, the previous K̄_T,m−): the next predictor's K̄_T,m−.
                 tangent_ready: true,
