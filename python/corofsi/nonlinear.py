@@ -215,10 +215,11 @@ class Dynamics:
         lumped_mass: HRZ-lumped instead of consistent mass.
         tol: relative residual tolerance of the corrector.
         max_iterations: corrector iterations per step.
-        modified_newton: energy-conserving scheme only: keep the factorised corrector tangent (of an
-            earlier iteration or step) while each iteration cuts the residual at least tenfold, and
-            refactorise only when it does not. Same converged steps (same tolerance), fewer factorisations;
-            off: full Newton, eq. 13 refactorised every iteration.
+        modified_newton: energy-conserving scheme only: keep the factorised corrector tangent of an
+            earlier step, its iterations Anderson-accelerated (at most 6, each cutting the residual by
+            0.7 or more), then refactorise once and keep that while each iteration cuts the residual
+            tenfold. Same converged steps (same tolerance), fewer factorisations; off: full Newton,
+            eq. 13 refactorised every iteration.
         max_step_halvings: nonlinear schemes: a step whose corrector fails is retried as two steps of dt/2
             under the same load, recursively down to dt / 2**max_step_halvings (0: no retries, the scheme's
             own behaviour, as the paper's energy-conserving vs Newmark comparisons need).

@@ -142,7 +142,8 @@ fn energy_conserving_scheme_keeps_total_energy_in_large_amplitude_free_vibration
     );
 }
 
-/// Modified Newton (tangent kept while the residual falls tenfold per iteration) converges to the same
+/// Modified Newton (a stale tangent with Anderson-accelerated iterations, then one refactorisation kept
+/// while the residual falls tenfold per iteration) converges to the same
 /// steps as full Newton, with fewer factorisations: on the large-amplitude swing (tip from +60 % to
 /// −60 % of L, the tangent changing most) and on a moderate one (≈ 6 % of L, geometric stiffening
 /// still first order).

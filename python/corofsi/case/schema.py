@@ -382,8 +382,8 @@ class DynamicAnalysis:
     max_iterations: int = key(30, ge=1, le=100_000)
     tangent: str = key("full", choices=TANGENTS)
     """Energy-conserving corrector: ``"full"`` Newton (paper eq. 13 refactorised every iteration) |
-    ``"modified"`` (the factorised tangent kept while each iteration cuts the residual tenfold; the same
-    converged steps, fewer factorisations). Extension of CASES.md."""
+    ``"modified"`` (the factorised tangent of an earlier step kept, its iterations Anderson-accelerated;
+    the same converged steps, fewer factorisations). Extension of CASES.md."""
 
     @property
     def steps(self) -> int:

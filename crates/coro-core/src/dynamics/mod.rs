@@ -30,6 +30,7 @@ use faer::sparse::SparseColMat;
 use crate::corotation::{Mat24, NodalState, Vec24};
 use crate::error::{CoroError, Result};
 use crate::loads::LoadCase;
+use crate::solver::anderson::Anderson;
 use crate::solver::linear::SparseCholesky;
 use crate::solver::newton::NonlinearSystem;
 
@@ -56,8 +57,22 @@ impl Scheme {
     }
 }
 
-/// Least residual reduction per corrector iteration before modified Newton refactorises the tangent.
+/// Least residual reduction per corrector iteration before modified Newton refactorises the tangent
+/// (once the step has refactorised; see [`ANDERSON_CONTRACTION`] for the iterations before).
 pub const MODIFIED_NEWTON_CONTRACTION: f64 = 0.1;
+
+/// Differences kept by the Anderson acceleration of modified Newton's stale-tangent iterations
+/// ([`crate::solver::anderson`]).
+pub const ANDERSON_DEPTH: usize = 5;
+
+/// Least residual reduction per accelerated stale-tangent iteration before modified Newton
+/// refactorises the tangent.
+pub const ANDERSON_CONTRACTION: f64 = 0.7;
+
+/// Most stale-tangent iterations of a step before modified Newton refactorises the tangent: the
+/// factorisation costs about six residual evaluations on the demo's plate, and each step on an
+/// ageing factorisation needs more iterations (5 on a fresh one, 9 after ten steps).
+pub const ANDERSON_MAX_STEPS: usize = 6;
 
 /// Options of a [`Dynamics`] run.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -72,11 +87,12 @@ pub struct DynamicsOptions {
     pub tolerance: f64,
     /// Corrector iterations per step.
     pub max_iterations: usize,
-    /// Modified Newton in the energy-conserving corrector: keep the factorised tangent (of an
-    /// earlier iteration or step) while each iteration still reduces the residual at least by
-    /// [`MODIFIED_NEWTON_CONTRACTION`], refactorising only when it does not. The converged step is
-    /// the same (same residual tolerance); only the cost changes. Off: full Newton (paper eq. 13
-    /// refactorised every iteration).
+    /// Modified Newton in the energy-conserving corrector: keep the factorised tangent of an
+    /// earlier step and accelerate its iterations (Anderson, [`crate::solver::anderson`]) while each
+    /// cuts the residual by [`ANDERSON_CONTRACTION`], for at most [`ANDERSON_MAX_STEPS`] iterations;
+    /// then refactorise, and keep that factorisation while each iteration cuts the residual by
+    /// [`MODIFIED_NEWTON_CONTRACTION`]. The converged step is the same (same residual tolerance);
+    /// only the cost changes. Off: full Newton (paper eq. 13 refactorised every iteration).
     pub modified_newton: bool,
     /// A nonlinear step (energy-conserving or Newmark) whose corrector fails (not converged, or an
     /// iterate past the divergence limit) is retried as two steps of Δt/2 under the same load, down to
@@ -332,8 +348,12 @@ pub(crate) enum Stop {
 /// From each predictor of `starts` in turn: evaluate `g(Δp)`; stop when `‖g‖ ≤ tol · reference` or
 /// `‖g‖` reaches the model's round-off floor; otherwise factorise the scheme's tangent at the iterate
 /// (`factorise`) and step `Δp ← Δp − K̄⁻¹ g`, at most `max_iterations` times. With `modified_first`,
-/// on the first predictor the factorisation in hand is kept while each iteration cuts `‖g‖` by
-/// [`MODIFIED_NEWTON_CONTRACTION`] or more (modified Newton). A failed predictor passes to the next;
+/// on the first predictor the factorisation in hand (a stale one, of an earlier step) is kept: the
+/// predictor's correction is a plain step, the next ones are Anderson-accelerated
+/// ([`crate::solver::anderson`]), while each cuts `‖g‖` by [`ANDERSON_CONTRACTION`] and for at most
+/// [`ANDERSON_MAX_STEPS`] iterations (the step that builds the first difference only has to stay
+/// bounded). Then the tangent is refactorised, and that factorisation kept while each iteration cuts
+/// `‖g‖` by [`MODIFIED_NEWTON_CONTRACTION`] (modified Newton). A failed predictor passes to the next;
 /// the last failure is returned when all fail. The report counts the iterations of every attempt.
 pub(crate) fn newton_corrector<T>(
     d: &mut Dynamics,
@@ -349,6 +369,9 @@ pub(crate) fn newton_corrector<T>(
         let mut iteration = 0;
         let modified = modified_first && attempt == 0;
         let mut gn_prev = f64::INFINITY;
+        // the stale-tangent phase: its accelerator and iterations (None once refactorised)
+        let mut stale = modified.then(|| Anderson::new(ANDERSON_DEPTH));
+        let mut stale_steps = 0usize;
         let outcome = loop {
             let ev = match evaluate(d, &dp) {
                 Ok(ev) => ev,
@@ -377,7 +400,17 @@ pub(crate) fn newton_corrector<T>(
                 });
             }
             iteration += 1;
-            let refresh = !modified || gn > MODIFIED_NEWTON_CONTRACTION * gn_prev;
+            let keep = match &stale {
+                // at the predictor; after the plain step that builds the first difference
+                Some(_) if stale_steps == 0 => true,
+                Some(_) if stale_steps == 2 => gn <= 1.5 * gn_prev,
+                Some(_) => gn <= ANDERSON_CONTRACTION * gn_prev && stale_steps < ANDERSON_MAX_STEPS,
+                None => modified && gn <= MODIFIED_NEWTON_CONTRACTION * gn_prev,
+            };
+            let refresh = !keep;
+            if refresh {
+                stale = None;
+            }
             gn_prev = gn;
             if refresh {
                 if let Err(e) = factorise(d, &dp, &ev.keep) {
@@ -388,8 +421,17 @@ pub(crate) fn newton_corrector<T>(
             if let Err(e) = d.system.solve_in_place(&mut delta) {
                 break Err(e);
             }
-            for (x, y) in dp.iter_mut().zip(&delta) {
-                *x += y;
+            match &mut stale {
+                Some(acc) if stale_steps > 0 => dp = acc.next(&dp, &delta),
+                // the predictor's correction: a plain step, the history starts from its result
+                _ => {
+                    for (x, y) in dp.iter_mut().zip(&delta) {
+                        *x += y;
+                    }
+                }
+            }
+            if stale.is_some() {
+                stale_steps += 1;
             }
         };
         spent += iteration;

@@ -1,5 +1,6 @@
 //! Solvers: linear statics, modal analysis, Newton-Raphson and arc length.
 //!
+//! - [`anderson`]: Anderson acceleration of modified Newton's stale-tangent iterations;
 //! - [`linear`]: sparse Cholesky (symbolic analysis once per pattern, numeric refactorisation reused) for
 //!   linear statics, plus a sparse LU wrapper for non-symmetric systems;
 //! - [`modal`]: K x = ω² M x with mass-normalised modes (dense reduction or shift-invert Lanczos);
@@ -8,6 +9,7 @@
 //!   (statics and both time integrators) factorises its tangent with, and [`ordering`], its
 //!   nested-dissection ordering of the node graph.
 
+pub mod anderson;
 pub mod linear;
 pub mod lu;
 pub mod modal;
