@@ -15,8 +15,9 @@ fast-load option (wake velocity at the collocation points only).
 The same impulsive start also goes through ``corofsi run CASE.toml`` (an ``aero`` case, as its own
 process: interpreter start, imports, case parsing, lattice setup, the march with its history rows, the VTU
 snapshots and the plot), with the default loads and with ``flow.wake_velocity = "collocation"``: that
-process's whole wall time per step against PteraSoftware's solver time per step; and the step's own
-profile (``UnsteadyVLM.step_profile``).
+process's whole wall time per step (the median of three processes, corofsi's bytecode compiled as an
+installed package has it: ``compile_bytecode``) against PteraSoftware's solver time per step; and
+the step's own profile (``UnsteadyVLM.step_profile``).
 """
 
 from __future__ import annotations
@@ -84,12 +85,32 @@ steps = {steps}
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "impulsive.toml"
         path.write_text(case)
-        cmd = [sys.executable, "-m", "corofsi", "run", str(path), "--out", str(Path(tmp) / "out")]
-        t0 = time.perf_counter()
-        subprocess.run(cmd, check=True, capture_output=True)
-        wall = time.perf_counter() - t0
-        summary = json.loads((Path(tmp) / "out" / "summary.json").read_text())
-    return wall, float(summary["wall_time_s"]), float(summary["CL"])
+        compile_bytecode()
+        walls = []
+        for k in range(CLI_REPEATS):
+            out = Path(tmp) / f"out{k}"
+            cmd = [sys.executable, "-m", "corofsi", "run", str(path), "--out", str(out)]
+            t0 = time.perf_counter()
+            subprocess.run(cmd, check=True, capture_output=True)
+            walls.append(time.perf_counter() - t0)
+        summary = json.loads((out / "summary.json").read_text())
+    return float(np.median(walls)), float(summary["wall_time_s"]), float(summary["CL"])
+
+
+CLI_REPEATS = 3
+"""``corofsi run`` processes timed per variant; the median is reported (this box's speed drifts by tens of
+percent between runs of one binary)."""
+
+
+def compile_bytecode() -> None:
+    """Compile corofsi's modules to bytecode (``__pycache__`` beside them, ignored by git), as ``pip install
+    .`` leaves an installed package: an editable install under ``PYTHONDONTWRITEBYTECODE=1`` (as on the
+    project's machines) would otherwise compile every corofsi module from source in every timed process.
+    numpy, matplotlib and the other installed packages have their bytecode already."""
+    import corofsi
+
+    package = Path(corofsi.__file__).parent
+    subprocess.run([sys.executable, "-m", "compileall", "-q", str(package)], check=True)
 
 
 def step_profile(chord, span, m, n, speed, alpha, dt, steps, **kw):
@@ -181,6 +202,7 @@ def main() -> None:
         "CL_rel_diff_matched": float(cl_match[-1] / cl_ptera[-1] - 1),
         "CL_max_rel_diff_matched_after_5_steps": float(np.max(np.abs(cl_match[5:] / cl_ptera[5:] - 1))),
         "ptera_numba_warmup_s": ptera["warmup_s"],
+        "corofsi_run_processes": f"median of {CLI_REPEATS}, corofsi's bytecode compiled beforehand",
         "corofsi_run_per_step_s": per["cli"],
         "corofsi_run_summary_wall_time_s": cli_summary_wall,
         "speedup_corofsi_run": per["ptera"] / per["cli"],
