@@ -106,6 +106,28 @@ def test_linear_run_at_10ms_decays(tmp_path):
     assert np.all(np.isfinite(h["monitors/displacement"]))
 
 
+def test_modified_newton_marches_as_full_newton_with_a_tangent_kept_over_steps(tmp_path):
+    """The paper case's corrector, modified Newton (its default: a stale tangent, Anderson-accelerated)
+    against full Newton (eq. 13 refactorised every iteration): the same steps to the corrector's tolerance
+    (1e-8 relative), with a factorisation on fewer than one step in two. Without the acceleration the
+    stale tangent stalls after its first correction and modified Newton refactorised on every step
+    (measured over these 110 steps: 111 factorisations; with it 40, and 119 in the demo's first 584)."""
+    runs = {}
+    for tangent in ("modified", "full"):
+        case = paper_case(44.0, t_end=0.15)
+        case["analysis"]["tangent"] = tangent
+        case["output"] = {"plots": False, "vtu": False}
+        r = build(load_case(case))
+        simulate(r, tmp_path / tangent, progress=False)
+        h = read_history(tmp_path / tangent / "history.h5")
+        runs[tangent] = (h["monitors/displacement"][:, :, 2], r.dynamics.factorisations, r.n_steps)
+    (w_mod, f_mod, steps), (w_full, f_full, _) = runs["modified"], runs["full"]
+    scale = np.max(np.abs(w_full))
+    assert np.max(np.abs(w_mod - w_full)) < 1e-6 * scale  # measured 6.2e-9
+    assert f_mod < steps / 2, f"{f_mod} factorisations in {steps} steps"  # measured 40 in 110
+    assert f_full > 2 * steps  # measured 284: every iteration
+
+
 def test_divergent_run_stops_before_nan_and_keeps_its_history(tmp_path):
     case = paper_case(60.0, model="linear", t_end=3.0)
     case["analysis"]["divergence_limit"] = 0.05

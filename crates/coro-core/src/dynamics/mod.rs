@@ -58,16 +58,18 @@ impl Scheme {
 }
 
 /// Least residual reduction per corrector iteration before modified Newton refactorises the tangent
-/// (once the step has refactorised; see [`ANDERSON_CONTRACTION`] for the iterations before).
+/// (once the step has refactorised; see [`ANDERSON_REFRESH_COST`] for the iterations before).
 pub const MODIFIED_NEWTON_CONTRACTION: f64 = 0.1;
 
 /// Differences kept by the Anderson acceleration of modified Newton's stale-tangent iterations
 /// ([`crate::solver::anderson`]).
 pub const ANDERSON_DEPTH: usize = 5;
 
-/// Least residual reduction per accelerated stale-tangent iteration before modified Newton
-/// refactorises the tangent.
-pub const ANDERSON_CONTRACTION: f64 = 0.7;
+/// What a factorisation of the tangent costs in residual evaluations (about 5.4 on the demo's plate,
+/// 6.4 on the `dynamics_breakdown` one): modified Newton keeps its stale tangent while the last
+/// iteration's contraction ρ predicts convergence in at most this many more iterations,
+/// `ln(tolerance / ‖g‖) / ln ρ ≤ ANDERSON_REFRESH_COST`.
+pub const ANDERSON_REFRESH_COST: f64 = 5.0;
 
 /// Most stale-tangent iterations of a step before modified Newton refactorises the tangent: the
 /// factorisation costs about six residual evaluations on the demo's plate, and each step on an
@@ -88,8 +90,9 @@ pub struct DynamicsOptions {
     /// Corrector iterations per step.
     pub max_iterations: usize,
     /// Modified Newton in the energy-conserving corrector: keep the factorised tangent of an
-    /// earlier step and accelerate its iterations (Anderson, [`crate::solver::anderson`]) while each
-    /// cuts the residual by [`ANDERSON_CONTRACTION`], for at most [`ANDERSON_MAX_STEPS`] iterations;
+    /// earlier step and accelerate its iterations (Anderson, [`crate::solver::anderson`]) while the
+    /// last one's contraction predicts convergence sooner than a refactorisation would
+    /// ([`ANDERSON_REFRESH_COST`]), for at most [`ANDERSON_MAX_STEPS`] iterations;
     /// then refactorise, and keep that factorisation while each iteration cuts the residual by
     /// [`MODIFIED_NEWTON_CONTRACTION`]. The converged step is the same (same residual tolerance);
     /// only the cost changes. Off: full Newton (paper eq. 13 refactorised every iteration).
@@ -350,7 +353,8 @@ pub(crate) enum Stop {
 /// (`factorise`) and step `Δp ← Δp − K̄⁻¹ g`, at most `max_iterations` times. With `modified_first`,
 /// on the first predictor the factorisation in hand (a stale one, of an earlier step) is kept: the
 /// predictor's correction is a plain step, the next ones are Anderson-accelerated
-/// ([`crate::solver::anderson`]), while each cuts `‖g‖` by [`ANDERSON_CONTRACTION`] and for at most
+/// ([`crate::solver::anderson`]), while the last iteration's contraction ρ predicts convergence in
+/// at most [`ANDERSON_REFRESH_COST`] more iterations (`ln(tol / ‖g‖) / ln ρ`) and for at most
 /// [`ANDERSON_MAX_STEPS`] iterations (the step that builds the first difference only has to stay
 /// bounded). Then the tangent is refactorised, and that factorisation kept while each iteration cuts
 /// `‖g‖` by [`MODIFIED_NEWTON_CONTRACTION`] (modified Newton). A failed predictor passes to the next;
@@ -400,12 +404,20 @@ pub(crate) fn newton_corrector<T>(
                 });
             }
             iteration += 1;
+            // iterations the last contraction predicts to the tolerance
+            let target = (d.options.tolerance * ev.reference).max(ev.floor);
+            let ratio = gn / gn_prev;
+            let predicted = (target / gn).ln() / ratio.ln();
             let keep = match &stale {
                 // at the predictor; after the plain step that builds the first difference
                 Some(_) if stale_steps == 0 => true,
-                Some(_) if stale_steps == 2 => gn <= 1.5 * gn_prev,
-                Some(_) => gn <= ANDERSON_CONTRACTION * gn_prev && stale_steps < ANDERSON_MAX_STEPS,
-                None => modified && gn <= MODIFIED_NEWTON_CONTRACTION * gn_prev,
+                Some(_) if stale_steps == 2 => ratio <= 1.5,
+                Some(_) => {
+                    stale_steps < ANDERSON_MAX_STEPS
+                        && ratio < 1.0
+                        && predicted <= ANDERSON_REFRESH_COST
+                }
+                None => modified && ratio <= MODIFIED_NEWTON_CONTRACTION,
             };
             let refresh = !keep;
             if refresh {
