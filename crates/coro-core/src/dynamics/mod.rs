@@ -71,9 +71,9 @@ pub const ANDERSON_DEPTH: usize = 5;
 /// `ln(tolerance / ‖g‖) / ln ρ ≤ ANDERSON_REFRESH_COST`.
 pub const ANDERSON_REFRESH_COST: f64 = 5.0;
 
-/// Most stale-tangent iterations of a step before modified Newton refactorises the tangent: the
-/// factorisation costs about six residual evaluations on the demo's plate, and each step on an
-/// ageing factorisation needs more iterations (5 on a fresh one, 9 after ten steps).
+/// Most stale-tangent iterations of a step before modified Newton refactorises the tangent: on the
+/// demo's plate a step needs 4–5 on a fresh factorisation and up to 8–9 on one ten steps old, while
+/// a factorisation costs about 5.4 residual evaluations.
 pub const ANDERSON_MAX_STEPS: usize = 6;
 
 /// Options of a [`Dynamics`] run.
@@ -419,12 +419,9 @@ pub(crate) fn newton_corrector<T>(
                 }
                 None => modified && ratio <= MODIFIED_NEWTON_CONTRACTION,
             };
-            let refresh = !keep;
-            if refresh {
-                stale = None;
-            }
             gn_prev = gn;
-            if refresh {
+            if !keep {
+                stale = None;
                 if let Err(e) = factorise(d, &dp, &ev.keep) {
                     break Err(e);
                 }
@@ -435,7 +432,8 @@ pub(crate) fn newton_corrector<T>(
             }
             match &mut stale {
                 Some(acc) if stale_steps > 0 => dp = acc.next(&dp, &delta),
-                // the predictor's correction: a plain step, the history starts from its result
+                // the predictor's correction (the history starts from its result, inside the
+                // corrector's linear range), and every step on a fresh factorisation: plain
                 _ => {
                     for (x, y) in dp.iter_mut().zip(&delta) {
                         *x += y;
