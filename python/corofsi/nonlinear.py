@@ -218,8 +218,9 @@ class Dynamics:
         modified_newton: energy-conserving scheme only: keep the factorised corrector tangent of an
             earlier step, its iterations Anderson-accelerated (at most 6, while the last one's
             contraction predicts convergence within 5 more, about a factorisation's cost), then
-            refactorise once and keep that while each iteration cuts the residual tenfold. Same converged steps (same tolerance), fewer factorisations; off: full Newton,
-            eq. 13 refactorised every iteration.
+            refactorise once and keep that while each iteration cuts the residual tenfold. Same
+            converged steps (same tolerance), fewer factorisations; off: full Newton, eq. 13
+            refactorised every iteration.
         max_step_halvings: nonlinear schemes: a step whose corrector fails is retried as two steps of dt/2
             under the same load, recursively down to dt / 2**max_step_halvings (0: no retries, the scheme's
             own behaviour, as the paper's energy-conserving vs Newmark comparisons need).
