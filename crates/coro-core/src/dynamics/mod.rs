@@ -321,13 +321,7 @@ pub(crate) fn to_increment_coordinates(
     }
 }
 
-pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
-}
-
-pub(crate) fn norm(a: &[f64]) -> f64 {
-    dot(a, a).sqrt()
-}
+pub(crate) use crate::solver::{dot, norm};
 
 /// What a scheme's corrector computes at one iterate `Δp`: the residual `g(Δp)`, the scale its
 /// tolerance is relative to, the model's round-off floor, and what the scheme keeps of the iterate

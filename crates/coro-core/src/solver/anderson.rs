@@ -15,6 +15,8 @@
 
 use std::collections::VecDeque;
 
+use super::{dot, norm};
+
 /// The accelerator's history (see the module doc). The least squares for `γ` is solved by a modified
 /// Gram–Schmidt QR of `ΔF`; columns that are numerically dependent on the earlier ones are left out.
 #[derive(Debug, Clone)]
@@ -114,14 +116,6 @@ impl Anderson {
         }
         (kept, gamma)
     }
-}
-
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
-}
-
-fn norm(a: &[f64]) -> f64 {
-    dot(a, a).sqrt()
 }
 
 #[cfg(test)]

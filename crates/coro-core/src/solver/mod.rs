@@ -9,6 +9,16 @@
 //!   (statics and both time integrators) factorises its tangent with, and [`ordering`], its
 //!   nested-dissection ordering of the node graph.
 
+/// `Σ aᵢ bᵢ`, summed in order (the solvers', the corrector's and the accelerator's products).
+pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// `‖a‖₂` (as [`dot`]).
+pub(crate) fn norm(a: &[f64]) -> f64 {
+    dot(a, a).sqrt()
+}
+
 pub mod anderson;
 pub mod linear;
 pub mod lu;

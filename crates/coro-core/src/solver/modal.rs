@@ -22,6 +22,7 @@ use faer::linalg::triangular_solve::{
 use faer::sparse::SparseColMat;
 use faer::{Mat, Par, Side};
 
+use super::dot;
 use super::linear::SparseCholesky;
 use crate::error::{CoroError, Result};
 
@@ -241,10 +242,6 @@ fn matvec(a: &SparseColMat<usize, f64>, x: &[f64], y: &mut [f64]) {
             }
         }
     }
-}
-
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
 /// Deterministic pseudo-random start vector (xorshift64*), reproducible from run to run.

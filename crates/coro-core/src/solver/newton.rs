@@ -26,6 +26,7 @@ use crate::error::{CoroError, Result};
 use crate::loads::LoadCase;
 use crate::solver::linear::SparseLu;
 use crate::solver::lu::StructuredLu;
+use crate::solver::{dot, norm};
 
 /// A corotational model on a fixed support set: the assembler (pattern built once), the tangent
 /// buffer and the sparse LU whose symbolic analysis is reused for every factorisation.
@@ -275,10 +276,6 @@ pub struct StaticStep {
     pub state: NodalState,
 }
 
-fn norm(v: &[f64]) -> f64 {
-    v.iter().map(|x| x * x).sum::<f64>().sqrt()
-}
-
 /// Residual `f_int − λ f_ext` on the free DOFs and the reference norm for convergence.
 fn residual(
     system: &NonlinearSystem,
@@ -362,10 +359,6 @@ fn newton_at(
         reference = reft;
     }
     Err(fail(options.max_iterations, rn))
-}
-
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
 /// Crisfield's line search on the "energy" `s(α) = δ·r(v ⊕ αδ)` (Crisfield 1991, vol. 1 §9.5): the
