@@ -30,9 +30,11 @@
 //! pass at the reflected target (normal R n), on the same distances' layout.
 //!
 //! The portable build is the reference: segment by segment with the constants of
-//! [`crate::biot_savart::SegmentSet`] and `sqrt` and `/`, images as separate segments. The
-//! AVX-512 path runs the AVX2 + FMA lane build here (an AVX-512 CPU has both). All builds are
-//! tested equal to round-off.
+//! [`crate::biot_savart::SegmentSet`] and `sqrt` and `/`, images as separate segments. The lane
+//! builds are pulp's V3 (AVX2 + FMA, 4 lanes), V4 (AVX-512, 8 lanes) and NEON (2 lanes), one
+//! source. All are tested equal to the reference to round-off; the eight-lane layout also on
+//! AVX2 CPUs through pulp's `V3_512b` (eight lanes as register pairs), since the V4 build cannot
+//! run there.
 
 use pulp::{NullaryFnOnce, Simd};
 use rayon::prelude::*;
@@ -42,20 +44,43 @@ use crate::biot_savart::{
 };
 use crate::lattice::{ring_grid_edges, Lattice, NONE};
 
-/// Run the task `job` (an [`Influence`] or a [`Velocity`]) on the build `path`: pulp's V3 lanes
-/// for AVX2 and for AVX-512 (these kernels have one lane-generic source and no AVX-512 build),
-/// NEON on aarch64, the portable reference elsewhere or where the CPU lacks the features.
+/// The lane build one task runs on: a kernel path's, or (tests only) pulp's `V3_512b`, eight f64
+/// lanes as pairs of AVX2 registers, which runs the AVX-512 build's lane count and layout on any
+/// AVX2 CPU.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Build {
+    Path(KernelPath),
+    #[cfg(all(test, target_arch = "x86_64"))]
+    EightLanesOnAvx2,
+}
+
+/// Run the task `job` (an [`Influence`] or a [`Velocity`]) on `build`: pulp's V3 lanes (4 × f64)
+/// for AVX2, V4 (8 × f64) for AVX-512, NEON (2 × f64) on aarch64, the portable reference
+/// elsewhere or where the CPU lacks the features. One lane-generic source for all of them.
 macro_rules! run_on {
-    ($path:expr, $job:expr) => {{
+    ($build:expr, $job:expr) => {{
         let job = $job;
-        match $path {
+        match $build {
             #[cfg(target_arch = "x86_64")]
-            KernelPath::Avx2 | KernelPath::Avx512 => match pulp::x86::V3::try_new() {
+            Build::Path(KernelPath::Avx2) => match pulp::x86::V3::try_new() {
                 Some(simd) => simd.vectorize(Lanes { simd, job }),
                 None => job.portable(),
             },
+            #[cfg(target_arch = "x86_64")]
+            Build::Path(KernelPath::Avx512) => match pulp::x86::V4::try_new() {
+                Some(simd) => simd.vectorize(Lanes { simd, job }),
+                None => job.portable(),
+            },
+            #[cfg(all(test, target_arch = "x86_64"))]
+            Build::EightLanesOnAvx2 => match pulp::x86::V3::try_new() {
+                Some(v3) => v3.vectorize(Lanes {
+                    simd: pulp::x86::V3_512b(v3),
+                    job,
+                }),
+                None => job.portable(),
+            },
             #[cfg(target_arch = "aarch64")]
-            KernelPath::Neon => match pulp::aarch64::Neon::try_new() {
+            Build::Path(KernelPath::Neon) => match pulp::aarch64::Neon::try_new() {
                 Some(simd) => simd.vectorize(Lanes { simd, job }),
                 None => job.portable(),
             },
@@ -205,13 +230,23 @@ impl RingGrid {
         normals: &[[f64; 3]],
         mirror: bool,
     ) -> Vec<f64> {
+        self.influence_rows_on(Build::Path(path.or_portable()), targets, normals, mirror)
+    }
+
+    /// [`Self::influence_rows`] on the lane build `build`.
+    fn influence_rows_on(
+        &self,
+        build: Build,
+        targets: &[[f64; 3]],
+        normals: &[[f64; 3]],
+        mirror: bool,
+    ) -> Vec<f64> {
         let np = self.m * self.n;
         let nt = targets.len().min(normals.len());
         let mut a = vec![0.0; nt * np];
         if np == 0 {
             return a;
         }
-        let path = path.or_portable();
         a.par_chunks_mut(ROWS_PER_TASK * np)
             .zip(targets[..nt].par_chunks(ROWS_PER_TASK))
             .zip(normals[..nt].par_chunks(ROWS_PER_TASK))
@@ -223,7 +258,7 @@ impl RingGrid {
                     mirror,
                     out: rows,
                 };
-                run_on!(path, job);
+                run_on!(build, job);
             });
         a
     }
@@ -239,8 +274,20 @@ impl RingGrid {
         mirror: bool,
         out: &mut [[f64; 3]],
     ) {
+        let build = Build::Path(path.or_portable());
+        self.induced_velocities_on(build, strengths, targets, mirror, out)
+    }
+
+    /// [`Self::induced_velocities`] on the lane build `build`.
+    fn induced_velocities_on(
+        &self,
+        build: Build,
+        strengths: &[f64],
+        targets: &[[f64; 3]],
+        mirror: bool,
+        out: &mut [[f64; 3]],
+    ) {
         assert_eq!(strengths.len(), self.n_edges(), "one strength per edge");
-        let path = path.or_portable();
         let (m, n, stride) = (self.m, self.n, self.stride);
         // Γ/(4π) per edge in the padded row layout (zero in the padding).
         let mut g_span = vec![0.0; (m + 1) * stride];
@@ -273,7 +320,7 @@ impl RingGrid {
                     mirror,
                     out: o,
                 };
-                run_on!(path, job);
+                run_on!(build, job);
             });
     }
 }
@@ -817,6 +864,16 @@ mod tests {
     use crate::biot_savart::{norm, SegmentSet};
     use crate::influence::{bound_edges, edge_assembly, influence_matrix_rows_with};
 
+    /// Lane builds the tests run besides the CPU's paths: the eight-lane layout of the AVX-512
+    /// build, emulated on AVX2 (where this CPU has AVX2), so that an AVX2 machine tests it too.
+    fn extra_builds() -> Vec<Build> {
+        #[cfg(target_arch = "x86_64")]
+        if KernelPath::Avx2.is_available() {
+            return vec![Build::EightLanesOnAvx2];
+        }
+        Vec::new()
+    }
+
     /// A twisted, cambered, swept (m+1)×(n+1) corner grid with y from `y0`.
     fn wavy(m: usize, n: usize, y0: f64) -> Vec<[f64; 3]> {
         let mut v = Vec::new();
@@ -860,6 +917,16 @@ mod tests {
                         assert!(
                             (x - y).abs() <= 1e-13 * scale,
                             "{path} {m}x{n} {core:?} {mirror}: {x} {y}"
+                        );
+                    }
+                }
+                for build in extra_builds() {
+                    let (c, nv) = (lat.collocation_points(), lat.normals());
+                    let a = grid.influence_rows_on(build, c, nv, mirror);
+                    for (x, y) in reference.iter().zip(&a) {
+                        assert!(
+                            (x - y).abs() <= 1e-13 * scale,
+                            "{build:?} {m}x{n} {core:?} {mirror}: {x} {y}"
                         );
                     }
                 }
@@ -915,14 +982,15 @@ mod tests {
                 );
                 let scale = reference.iter().map(|v| norm(*v)).fold(0.0, f64::max);
                 let grid = RingGrid::new(&lat, core);
-                for path in KernelPath::available() {
+                let builds = KernelPath::available().into_iter().map(Build::Path);
+                for build in builds.chain(extra_builds()) {
                     let mut u = vec![[f64::NAN; 3]; targets.len()];
-                    grid.induced_velocities(path, &strengths, &targets, mirror, &mut u);
+                    grid.induced_velocities_on(build, &strengths, &targets, mirror, &mut u);
                     for (x, y) in reference.iter().zip(&u) {
                         for d in 0..3 {
                             assert!(
                                 (x[d] - y[d]).abs() <= 1e-12 * scale,
-                                "{path} {m}x{n} {core:?} {mirror}: {x:?} {y:?}"
+                                "{build:?} {m}x{n} {core:?} {mirror}: {x:?} {y:?}"
                             );
                         }
                     }
