@@ -55,8 +55,9 @@ enum Build {
 }
 
 /// Run the task `job` (an [`Influence`] or a [`Velocity`]) on `build`: pulp's V3 lanes (4 × f64)
-/// for AVX2, V4 (8 × f64) for AVX-512, NEON (2 × f64) on aarch64, the portable reference
-/// elsewhere or where the CPU lacks the features. One lane-generic source for all of them.
+/// for AVX2, V4 (8 × f64) for AVX-512 (V3 where pulp finds no V4), NEON (2 × f64) on aarch64,
+/// the portable reference elsewhere or where the CPU lacks the features. One lane-generic source
+/// for all of them.
 macro_rules! run_on {
     ($build:expr, $job:expr) => {{
         let job = $job;
@@ -66,10 +67,15 @@ macro_rules! run_on {
                 Some(simd) => simd.vectorize(Lanes { simd, job }),
                 None => job.portable(),
             },
+            // pulp's V4 also needs avx512bw and avx512cd (every AVX-512 server core since
+            // Skylake-SP has them); a CPU with the path's features but not those runs V3.
             #[cfg(target_arch = "x86_64")]
             Build::Path(KernelPath::Avx512) => match pulp::x86::V4::try_new() {
                 Some(simd) => simd.vectorize(Lanes { simd, job }),
-                None => job.portable(),
+                None => match pulp::x86::V3::try_new() {
+                    Some(simd) => simd.vectorize(Lanes { simd, job }),
+                    None => job.portable(),
+                },
             },
             #[cfg(all(test, target_arch = "x86_64"))]
             Build::EightLanesOnAvx2 => match pulp::x86::V3::try_new() {
