@@ -26,9 +26,8 @@
 # (isolinux, syslinux-common), xorriso, cpio and gzip. Where one is missing it prints
 # "skipped: <why>" and exits 0. Work files go to target-bochs/ (or AVX512_WORK_DIR).
 #
-# Measured on the shared 2-core AMD EPYC: ≈ 2.5 min to boot, ≈ 10 min for the three suites
-# (vlm-core's stale-factorisation test dominates). Times inside the guest say nothing about an
-# AVX-512 CPU's speed.
+# Measured on the shared 2-core AMD EPYC: ≈ 5 min in all, half of it the boot (and a first
+# kernel download). Times inside the guest say nothing about an AVX-512 CPU's speed.
 set -euo pipefail
 
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
@@ -53,7 +52,7 @@ command -v cargo >/dev/null 2>&1 || skip "no cargo on PATH"
 [ -x "$bochs" ] || skip "no Bochs at $bochs (build one: tools/build_bochs_avx512.sh)"
 [ -f "$bios" ] || skip "no Bochs BIOS at $bios (BOCHS_BIOS)"
 [ -f "$vga_bios" ] || skip "no VGA BIOS at $vga_bios (VGA_BIOS; Debian package vgabios)"
-for tool in xorriso cpio gzip python3; do
+for tool in xorriso cpio gzip python3 file ldd; do
     command -v "$tool" >/dev/null 2>&1 || skip "no $tool"
 done
 busybox=$(command -v busybox || true)
@@ -73,6 +72,8 @@ if [ -z "$vmlinuz" ] || [ ! -r "$vmlinuz" ]; then
 fi
 if [ -z "$vmlinuz" ]; then
     step "download a Debian kernel (apt-get download)"
+    command -v apt-get >/dev/null 2>&1 && command -v dpkg-deb >/dev/null 2>&1 ||
+        skip "no kernel image (VMLINUZ) and no apt-get / dpkg-deb to fetch Debian's"
     pkg=$(apt-cache depends linux-image-amd64 2>/dev/null | awk '/Depends: linux-image-[0-9]/{print $2; exit}')
     [ -n "$pkg" ] || skip "no kernel image (VMLINUZ) and no linux-image-amd64 in apt"
     (cd "$work" && apt-get download "$pkg" >/dev/null 2>&1) || skip "apt-get download $pkg failed"
