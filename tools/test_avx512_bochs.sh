@@ -13,8 +13,8 @@
 #    the same run-time-dispatched code as the wheel);
 # 2. pack them, their shared libraries and a static busybox into an initramfs, and a Linux kernel
 #    and the initramfs into an ISO that isolinux boots;
-# 3. boot it in Bochs (one emulated CPU, serial console to a file); the guest runs kernel-dispatch's
-#    and coro-core's unit tests and vlm-core's kernel tests (AVX512_VLM_FILTER) with
+# 3. boot it in Bochs (one emulated CPU, serial console to a file); the guest runs the three
+#    crates' unit tests (vlm-core's narrowed by AVX512_VLM_FILTER where set) with
 #    COROFSI_KERNELS=avx512 (the default path of every test; the `every_available_path_*` tests
 #    compare it and the other paths with the portable build) and powers off;
 # 4. fail unless the guest saw avx512f and every suite ended with status 0.
@@ -26,8 +26,8 @@
 # (isolinux, syslinux-common), xorriso, cpio and gzip. Where one is missing it prints
 # "skipped: <why>" and exits 0. Work files go to target-bochs/ (or AVX512_WORK_DIR).
 #
-# Measured on the shared 2-core AMD EPYC: ≈ 5 min in all, half of it the boot (and a first
-# kernel download). Times inside the guest say nothing about an AVX-512 CPU's speed.
+# Measured on the shared 2-core AMD EPYC: ≈ 14 min in all (≈ 5 min with the kernel tests alone),
+# 2.5 min of it the boot. Times inside the guest say nothing about an AVX-512 CPU's speed.
 set -euo pipefail
 
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
@@ -37,10 +37,10 @@ bochs="${BOCHS:-$work/bochs}"
 bios="${BOCHS_BIOS:-$(dirname "$bochs")/BIOS-bochs-latest}"
 vga_bios="${VGA_BIOS:-/usr/share/vgabios/vgabios.bin}"
 timeout_s="${AVX512_BOCHS_TIMEOUT:-3600}"
-# vlm-core's kernel tests by default; its unsteady and linear tests (the kernels inside whole
-# solves) take hours in emulation (Bochs evaluates every lane in software): AVX512_VLM_FILTER=""
-# runs them all.
-vlm_filter="${AVX512_VLM_FILTER-biot_savart:: ring_grid:: influence:: loads:: wake::}"
+# Every vlm-core test by default; AVX512_VLM_FILTER narrows them to a quicker set, e.g.
+# "biot_savart:: ring_grid:: influence:: loads:: wake::" (the kernels alone; the unsteady and
+# linear tests run the kernels inside whole solves, ≈ 10 min in emulation).
+vlm_filter="${AVX512_VLM_FILTER-}"
 
 skip() {
     printf 'test_avx512_bochs: skipped: %s\n' "$*"
