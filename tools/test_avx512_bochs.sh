@@ -17,7 +17,7 @@
 #    crates' unit tests (vlm-core's narrowed by AVX512_VLM_FILTER where set) with
 #    COROFSI_KERNELS=avx512 (the default path of every test; the `every_available_path_*` tests
 #    compare it and the other paths with the portable build) and powers off;
-# 4. fail unless the guest saw avx512f and every suite ended with status 0.
+# 4. fail unless the guest saw every feature of pulp's V4 and every suite ended with status 0.
 #
 # Needs: BOCHS (a Bochs from tools/build_bochs_avx512.sh; Debian's 2.7 cannot, see there) with
 # BIOS-bochs-latest beside it or BOCHS_BIOS; a VGA BIOS (VGA_BIOS, default the vgabios package's);
@@ -116,7 +116,7 @@ cat > "$guest/init" <<EOF
 export PATH=/bin
 mount -t proc proc /proc; mount -t sysfs sys /sys; mount -t devtmpfs dev /dev
 echo "=== cpu: \$(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2)"
-echo "=== flags: \$(grep -m1 flags /proc/cpuinfo | tr ' ' '\n' | grep -E '^(avx2|fma|avx512[a-z]*)\$' | tr '\n' ' ')"
+echo "=== flags: \$(grep -m1 flags /proc/cpuinfo | tr ' ' '\n' | grep -E '^(sse4_2|popcnt|avx|avx2|bmi1|bmi2|abm|fma|avx512[a-z]*)\$' | tr '\n' ' ')"
 cd /t
 export RUST_TEST_THREADS=1 COROFSI_KERNELS=avx512
 for suite in ${names[*]}; do
@@ -169,7 +169,15 @@ log="$work/serial.txt"
 tr -d '\r' < "$serial" > "$log"
 grep -a -E '^=== |^test result' "$log" || true
 
-grep -a -q '^=== flags:.*avx512f' "$log" || { echo "FAILED: the guest saw no avx512f (see $serial)" >&2; exit 1; }
+# Every feature of pulp's V4 (abm is lzcnt), so that the avx512 path ran the ring grid's V4 build
+# and not its V3 fallback.
+flags=" $(grep -a -m1 '^=== flags:' "$log" | cut -d: -f2) "
+for f in sse4_2 popcnt avx avx2 bmi1 bmi2 abm fma avx512f avx512bw avx512cd avx512dq avx512vl; do
+    case "$flags" in
+        *" $f "*) ;;
+        *) echo "FAILED: the guest CPU lacks $f (see $serial)" >&2; exit 1 ;;
+    esac
+done
 failed=0
 for suite in "${names[@]}"; do
     if ! grep -a -q "^=== status $suite 0\$" "$log"; then
