@@ -93,6 +93,7 @@ def test_linear_run_at_10ms_decays(tmp_path):
     s = run_case(case, out=tmp_path, progress=False)
     assert s["status"] == "ok"
     assert s["response"] == "damped"
+    assert "message" not in s  # 1.5 s holds many cycles: the verdict is a finding, with no caveat
     z2, f2 = s["modal_damping"][1], s["modal_frequency_hz"][1]
     assert z2 > 0.0
     assert 0.7 * PAPER_FREQUENCIES_HZ[1] < f2 < 1.05 * PAPER_FREQUENCIES_HZ[1]  # lowered by added mass
@@ -104,6 +105,19 @@ def test_linear_run_at_10ms_decays(tmp_path):
     h = read_history(tmp_path / "history.h5")
     assert h["time"].size == s["steps"] + 1
     assert np.all(np.isfinite(h["monitors/displacement"]))
+
+
+@pytest.mark.parametrize("t_end, says", [(1e-4, "samples: too short"), (0.05, "cycle(s) in the last half")])
+def test_a_run_too_short_to_classify_says_so(tmp_path, t_end, says):
+    """A run shorter than a cycle or two still finishes `ok`, but its summary's message says that the
+    `response` is not a finding and how long a run decides it (four periods of mode 1)."""
+    case = paper_case(44.0, t_end=t_end)
+    case["output"] = {"plots": False, "vtu": False}
+    s = run_case(case, out=tmp_path, progress=False)
+    assert s["status"] == "ok" and s["response"] in ("damped", "lco")
+    assert says in s["message"]
+    f1 = s["structural_frequencies_hz"][0]
+    assert f"at least {4.0 / f1:.3g} s" in s["message"]
 
 
 def test_modified_newton_marches_as_full_newton_with_a_tangent_kept_over_steps(tmp_path):

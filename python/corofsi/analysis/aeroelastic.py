@@ -583,7 +583,41 @@ def summarise(r: AeroelasticRun, hist: dict[str, NDArray], status: str, message:
     if status != "ok":
         summary["status"] = status
         summary["message"] = message
+    else:
+        note = short_record_note(t, trend, r.frequencies_hz, response)
+        if note is not None:
+            summary["message"] = note
     return summary
+
+
+def short_record_note(
+    t: NDArray[np.float64],
+    trend: fits.ResponseTrend | None,
+    frequencies_hz: NDArray[np.float64],
+    response: str,
+) -> str | None:
+    """A note for a finished run too short for its ``response`` to be a finding, else None.
+
+    Under 8 samples nothing is fitted (``response`` is a default); with fewer than two cycles in the
+    last half of the record, :func:`~corofsi.post.damping.classify_response` judges from the
+    amplitude alone. The note says so, and how long a run decides it: four periods of the slowest
+    structural mode retained.
+    """
+    f_low = float(np.min(frequencies_hz)) if len(frequencies_hz) else 0.0
+    advice = ""
+    if f_low > 0:
+        advice = f"; a t_end of at least {4.0 / f_low:.3g} s (four periods of mode 1) decides it"
+    if trend is None:
+        return (
+            f"{t.size} samples: too short to classify the response or fit the modes; "
+            f"response {response!r} is a default, not a finding{advice}"
+        )
+    if trend.cycles < 2:
+        return (
+            f"{trend.cycles} cycle(s) in the last half of the record: too short to judge the response's "
+            f"trend; {response!r} is judged from the amplitude alone{advice}"
+        )
+    return None
 
 
 def plots(r: AeroelasticRun, hist: dict[str, NDArray], out: Path) -> None:
