@@ -30,6 +30,7 @@ from corofsi.analysis.aeroelastic import (
 )
 from corofsi.case import load_case
 from corofsi.output import read_history
+from corofsi.post.damping import ResponseTrend
 
 A = PAPER_SIDE
 
@@ -395,3 +396,21 @@ def test_the_demo_cycle_is_converged_in_dt(tmp_path):
     assert abs(a1 / a2 - 1) < 0.03
     assert abs(f1 / f2 - 1) < 0.005
     assert a1 == pytest.approx(LCO_TIP, rel=0.05)
+
+
+def test_the_short_record_note_spares_a_motion_that_died_out():
+    """No caveat where the record is decided: motion died out (or never began), or two cycles or more
+    in its last half; a caveat where motion is left but fewer than two cycles show its trend."""
+    t = np.linspace(0.0, 1.0, 101)
+    f = np.array([5.0, 12.0])
+
+    def trend(cycles, final, peak):
+        return ResponseTrend(0.0, 0.0, 0.0, final, peak, cycles)
+
+    assert aeroelastic.short_record_note(t, trend(0, 1e-9, 1e-3), f, "damped") is None  # died out
+    assert aeroelastic.short_record_note(t, trend(0, 0.0, 0.0), f, "damped") is None  # never moved
+    assert aeroelastic.short_record_note(t, trend(5, 1e-3, 2e-3), f, "lco") is None  # decided by the trend
+    note = aeroelastic.short_record_note(t, trend(1, 1e-3, 2e-3), f, "lco")
+    assert note is not None and "1 cycle(s)" in note and "at least 0.8 s" in note  # 4 / 5 Hz
+    note = aeroelastic.short_record_note(t[:3], None, f, "damped")
+    assert note is not None and note.startswith("3 samples")

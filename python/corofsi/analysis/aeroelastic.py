@@ -599,9 +599,10 @@ def short_record_note(
     """A note for a finished run too short for its ``response`` to be a finding, else None.
 
     Under 8 samples nothing is fitted (``response`` is a default); with fewer than two cycles in the
-    last half of the record, :func:`~corofsi.post.damping.classify_response` judges from the
-    amplitude alone. The note says so, and how long a run decides it: four periods of the slowest
-    structural mode retained.
+    last half of the record and motion left in it, :func:`~corofsi.post.damping.classify_response`
+    judges from the amplitude alone. The note says so, and how long a run decides it: four periods of
+    the slowest structural mode retained. A record whose motion has died out (or never started) is
+    a finding, whatever its cycle count.
     """
     f_low = float(np.min(frequencies_hz)) if len(frequencies_hz) else 0.0
     advice = ""
@@ -612,7 +613,8 @@ def short_record_note(
             f"{t.size} samples: too short to classify the response or fit the modes; "
             f"response {response!r} is a default, not a finding{advice}"
         )
-    if trend.cycles < 2:
+    died_out = trend.final_amplitude <= fits.NEGLIGIBLE_AMPLITUDE * trend.peak_amplitude
+    if trend.cycles < 2 and not died_out:  # no motion left (or none at all) is a finding: damped
         return (
             f"{trend.cycles} cycle(s) in the last half of the record: too short to judge the response's "
             f"trend; {response!r} is judged from the amplitude alone{advice}"

@@ -503,6 +503,9 @@ def response_trend(t: ArrayLike, y: ArrayLike, *, window: float = 0.5) -> Respon
     return ResponseTrend(slope, freq, eq, float(amp[-1]), peak_all, len(cyc))
 
 
+#: A response below this times its record's peak has died out (:func:`classify_response`: damped).
+NEGLIGIBLE_AMPLITUDE = 1e-3
+
 #: Fraction of the record (at the end) over which :func:`classify_response` fits the envelope's
 #: saturation: longer than the trend's window, since the fit needs 5 cycles or more.
 SATURATION_WINDOW = 0.75
@@ -587,7 +590,7 @@ def classify_response(
     *,
     tolerance: float = 0.003,
     window: float = 0.5,
-    negligible: float = 1e-3,
+    negligible: float = NEGLIGIBLE_AMPLITUDE,
     stopped_divergent: bool = False,
     linear: bool = False,
 ) -> str:
